@@ -1,0 +1,53 @@
+# theodolite: one Makefile for firmware, FPGA, host tools and tests. `make help` lists targets.
+
+VENV := .venv
+PY := $(VENV)/bin/python
+PYTEST_MARKERS ?= not slow
+
+.PHONY: help deps test test-all protocol firmware sim fpga-lint lint format demo bench clean
+
+help: ## list the targets
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 12
+
+deps: ## install Debian packages and .venv (idempotent)
+	@scripts/deps.sh
+
+test: deps ## run every test layer except slow campaigns (one pytest run)
+	@$(PY) -m pytest -m "$(PYTEST_MARKERS)"; rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
+
+test-all: ## run every test, slow campaigns included
+	@$(MAKE) --no-print-directory test PYTEST_MARKERS=
+
+protocol: deps ## regenerate headers and spec modules from protocol/*.toml and VERSION
+	@$(PY) -m theodolite.protocol.codegen
+
+firmware: deps ## build the AVR firmware (firmware-avr/build/mona.elf, .hex, .eep)
+	@$(MAKE) --no-print-directory -C firmware-avr all
+
+sim: deps ## build the virtual Mona board (simavr harness)
+	@$(MAKE) --no-print-directory -C firmware-avr sim
+
+fpga-lint: deps ## verilator --lint-only -Wall over fpga/rtl
+	@$(MAKE) --no-print-directory -C fpga lint
+
+lint: deps fpga-lint ## ruff, generated-file freshness and Verilog lint
+	@$(VENV)/bin/ruff check .
+	@$(VENV)/bin/ruff format --check .
+	@$(PY) -m theodolite.protocol.codegen --check
+
+format: deps ## apply ruff format
+	@$(VENV)/bin/ruff format .
+
+demo: ## the main job on the simulators (not built yet: see README)
+	@echo "error: make demo does not exist yet; it arrives with the demo issue (README, Status)" >&2
+	@exit 1
+
+bench: ## every benchmark command (not built yet: see README)
+	@echo "error: make bench does not exist yet; it arrives with the demo issue (README, Status)" >&2
+	@exit 1
+
+clean: ## remove build outputs (keeps .venv)
+	@$(MAKE) --no-print-directory -C firmware-avr clean
+	@$(MAKE) --no-print-directory -C fpga clean
+	@rm -rf sim-hdl/sim_build .pytest_cache

@@ -1,0 +1,78 @@
+# Mona board firmware (ATmega2560) and its host-side builds. `make -C firmware-avr help`.
+
+MCU ?= atmega2560
+F_CPU ?= 16000000UL
+BAUD ?= 115200UL
+AVRDUDE_PROGRAMMER ?= wiring
+AVRDUDE_BAUD ?= 115200
+AVRDUDE_PORT ?= $(PORT)
+
+BUILD := build
+TARGET := mona
+FW_SRCS := src/main.c src/uart.c src/frame.c src/handler.c
+# Hardware-free modules: built for the AVR and also for the host tests.
+PURE_SRCS := src/frame.c src/handler.c
+
+AVR_CC := avr-gcc
+AVR_OBJCOPY := avr-objcopy
+AVR_SIZE := avr-size
+AVR_CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DBAUD=$(BAUD) -Os -std=gnu11 \
+	-Wall -Wextra -Werror -ffunction-sections -fdata-sections -MMD -MP -Isrc
+AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections -Wl,-Map=$(BUILD)/$(TARGET).map
+
+HOST_CC ?= cc
+HOST_CFLAGS := -std=c11 -O2 -g -Wall -Wextra -Werror -Isrc
+SIMAVR_CFLAGS := $(shell pkg-config --cflags simavr simavrparts 2>/dev/null)
+SIMAVR_LIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread
+
+AVR_OBJS := $(FW_SRCS:src/%.c=$(BUILD)/avr/%.o)
+HOST_TESTS := $(patsubst test/%.c,$(BUILD)/host/%,$(wildcard test/*.c))
+
+.PHONY: all firmware host-tests sim flash size clean help
+
+all: firmware ## build build/mona.elf, .hex, .eep, .map and print the size report
+
+firmware: $(BUILD)/$(TARGET).hex $(BUILD)/$(TARGET).eep size
+
+help: ## list the targets
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
+
+$(BUILD)/avr/%.o: src/%.c
+	@mkdir -p $(@D)
+	$(AVR_CC) $(AVR_CFLAGS) -c $< -o $@
+
+$(BUILD)/$(TARGET).elf: $(AVR_OBJS)
+	$(AVR_CC) $(AVR_LDFLAGS) $^ -o $@
+
+$(BUILD)/$(TARGET).hex: $(BUILD)/$(TARGET).elf
+	$(AVR_OBJCOPY) -O ihex -R .eeprom $< $@
+
+$(BUILD)/$(TARGET).eep: $(BUILD)/$(TARGET).elf
+	$(AVR_OBJCOPY) -O ihex -j .eeprom --set-section-flags=.eeprom=alloc,load \
+		--change-section-lma .eeprom=0 --no-change-warnings $< $@
+
+size: $(BUILD)/$(TARGET).elf ## print flash and RAM use
+	$(AVR_SIZE) --mcu=$(MCU) --format=avr $<
+
+host-tests: $(HOST_TESTS) ## build the host-side C test programs (pytest runs them)
+
+$(BUILD)/host/%: test/%.c $(PURE_SRCS) $(wildcard src/*.h)
+	@mkdir -p $(@D)
+	$(HOST_CC) $(HOST_CFLAGS) $< $(PURE_SRCS) -o $@
+
+sim: $(BUILD)/virtual_board ## build the simavr harness (the virtual Mona board)
+
+$(BUILD)/virtual_board: sim/virtual_board.c
+	@mkdir -p $(@D)
+	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS)
+
+flash: $(BUILD)/$(TARGET).hex ## flash over the bootloader: make flash PORT=/dev/ttyACM0
+	@if [ -z "$(AVRDUDE_PORT)" ]; then \
+		echo "error: PORT is empty: run make -C firmware-avr flash PORT=/dev/ttyACM0" >&2; exit 2; fi
+	avrdude -p $(MCU) -c $(AVRDUDE_PROGRAMMER) -P $(AVRDUDE_PORT) -b $(AVRDUDE_BAUD) -D \
+		-U flash:w:$(BUILD)/$(TARGET).hex:i
+
+clean: ## remove build/
+	rm -rf $(BUILD)
+
+-include $(AVR_OBJS:.o=.d)

@@ -1,0 +1,59 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// UART transmitter: 8 data bits, no parity, one stop bit, LSB first, with a valid/ready input.
+module uart_tx #(
+    parameter integer CLK_HZ = 48_000_000,
+    parameter integer BAUD = 1_000_000
+) (
+    input  wire       clk,
+    input  wire       rst,
+
+    // byte stream in: a byte is taken on a clock where in_valid and in_ready are both high
+    input  wire [7:0] in_data,
+    input  wire       in_valid,
+    output wire       in_ready,
+
+    // serial line, idle high
+    output wire       txd,
+    output wire       busy
+);
+
+    // Clocks per bit, rounded to nearest; the error is at most half a clock per bit.
+    localparam integer DIVIDER = (CLK_HZ + BAUD / 2) / BAUD;
+    localparam integer DIV_W = $clog2(DIVIDER + 1);
+
+    reg [DIV_W-1:0] div_reg = 0;
+    reg [3:0]       bits_reg = 4'd0;     // bits still to send, start and stop included
+    reg [8:0]       shift_reg = 9'h1FF;  // {stop, data[7:0]}: the next bits, LSB first
+    reg             txd_reg = 1'b1;
+
+    assign in_ready = (bits_reg == 4'd0);
+    assign txd = txd_reg;
+    assign busy = (bits_reg != 4'd0);
+
+    always @(posedge clk) begin
+        if (rst) begin
+            bits_reg <= 4'd0;
+            div_reg <= 0;
+            txd_reg <= 1'b1;
+        end else if (bits_reg == 4'd0) begin
+            if (in_valid) begin
+                shift_reg <= {1'b1, in_data};
+                bits_reg <= 4'd10;
+                div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
+                txd_reg <= 1'b0;
+            end
+        end else if (div_reg != 0) begin
+            div_reg <= div_reg - 1'b1;
+        end else begin
+            div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
+            bits_reg <= bits_reg - 4'd1;
+            shift_reg <= {1'b1, shift_reg[8:1]};
+            txd_reg <= shift_reg[0];  // 1s shift in, so the stop bit and idle follow the data
+        end
+    end
+
+endmodule
+
+`default_nettype wire

@@ -1,0 +1,1 @@
+"""Simulated hardware: the virtual Mona board (simavr) and, later, the CCPU bench."""

@@ -1,0 +1,111 @@
+"""Framed serial transport over any pyserial URL or device path (/dev/ttyACM0, a pty, loop://).
+
+The transport knows framing, not messages: it sends payloads and returns payloads, and tells
+"no data", "stream stopped" and "partial frame" apart when a reply does not come.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+
+import serial
+
+from theodolite.errors import TheodoliteError
+from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
+
+DEFAULT_BAUD = 115200
+REPLY_TIMEOUT_S = 0.5  # the firmware answers within a few ms; simavr may run slower than real time
+READ_CHUNK_TIMEOUT_S = 0.02  # pyserial read granularity while waiting for a reply
+
+
+class TransportError(TheodoliteError):
+    """The serial link failed: cannot open, no reply, or a corrupted reply."""
+
+
+class NoReply(TransportError):
+    """Nothing, or only part of a frame, arrived within the timeout."""
+
+
+class CorruptFrame(TransportError):
+    """A frame arrived but the decoder rejected it."""
+
+    def __init__(self, port: str, error: FrameError):
+        super().__init__(f"corrupted frame from {port}: {error.code} after {error.length} bytes")
+        self.error = error
+
+
+class SerialTransport:
+    """Send and receive framed payloads on one serial port."""
+
+    def __init__(
+        self,
+        port: str,
+        max_payload: int,
+        baud: int = DEFAULT_BAUD,
+        trace: Callable[[str, bytes], None] | None = None,
+    ):
+        self.port = port
+        self.baud = baud
+        self._trace = trace
+        try:
+            self._serial = serial.serial_for_url(port, baudrate=baud, timeout=READ_CHUNK_TIMEOUT_S)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise TransportError(f"cannot open {port}: {exc}: check the port name") from exc
+        self._decoder = FrameDecoder(max_payload)
+        self._ready: list[bytes | FrameError] = []
+
+    def close(self) -> None:
+        self._serial.close()
+
+    def __enter__(self) -> SerialTransport:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def send(self, payload: bytes) -> None:
+        self.write_raw(encode_frame(payload))
+
+    def write_raw(self, data: bytes) -> None:
+        """Bytes as they are, unframed (line tests, fault injection)."""
+        if self._trace:
+            self._trace(">", data)
+        self._serial.write(data)
+        self._serial.flush()
+
+    def receive(self, timeout: float = REPLY_TIMEOUT_S) -> bytes:
+        """Next valid payload; raises NoReply or CorruptFrame."""
+        deadline = time.monotonic() + timeout
+        received_any = False
+        while True:
+            if self._ready:
+                event = self._ready.pop(0)
+                if isinstance(event, FrameError):
+                    raise CorruptFrame(self.port, event)
+                return event
+            if time.monotonic() >= deadline:
+                break
+            chunk = self._serial.read(max(1, self._serial.in_waiting))
+            if chunk:
+                received_any = True
+                if self._trace:
+                    self._trace("<", chunk)
+                self._ready.extend(self._decoder.feed(chunk))
+        if self._decoder.pending:
+            raise NoReply(
+                f"partial frame ({self._decoder.pending} bytes) from {self.port} within "
+                f"{timeout} s: is the baud rate {self.baud}?"
+            )
+        if received_any:
+            raise NoReply(f"stream from {self.port} stopped before a whole frame arrived")
+        raise NoReply(
+            f"no reply from {self.port} within {timeout} s: is the firmware running at "
+            f"{self.baud} baud?"
+        )
+
+
+def hexdump_trace(direction: str, data: bytes) -> None:
+    """A --trace sink: one line per chunk on stderr."""
+    print(f"{direction} {data.hex(' ')}", file=sys.stderr)

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Install what theodolite needs: Debian packages, then .venv with host[dev].
+# Idempotent: when everything is in place it changes nothing and says so.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+DEB_PACKAGES=(gcc-avr avr-libc avrdude simavr libsimavr-dev libelf-dev pkg-config
+              iverilog verilator yosys nextpnr-ice40 fpga-icestorm clang-format make gcc)
+PYTHON=${PYTHON:-python3}
+VENV=.venv
+STAMP=$VENV/.theodolite-deps
+
+changed=0
+
+missing_debs() {
+    local pkg
+    for pkg in "$@"; do
+        dpkg-query -W -f='${Status}\n' "$pkg" 2>/dev/null | grep -q "install ok installed" ||
+            echo "$pkg"
+    done
+}
+
+if ! command -v dpkg-query >/dev/null || ! command -v apt-get >/dev/null; then
+    echo "error: this is not a Debian system; install these packages (Debian names) by hand," >&2
+    echo "       then run make deps again: ${DEB_PACKAGES[*]}" >&2
+    exit 1
+fi
+
+if ! "$PYTHON" -c 'import ensurepip, venv' 2>/dev/null; then
+    DEB_PACKAGES+=(python3-venv)
+fi
+
+mapfile -t missing < <(missing_debs "${DEB_PACKAGES[@]}")
+if [ ${#missing[@]} -gt 0 ]; then
+    SUDO=""
+    if [ "$(id -u)" -ne 0 ]; then SUDO=sudo; fi
+    echo "deps: installing Debian packages: ${missing[*]}"
+    $SUDO apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${missing[@]}"
+    changed=1
+fi
+
+if [ ! -x "$VENV/bin/python" ]; then
+    echo "deps: creating $VENV"
+    "$PYTHON" -m venv "$VENV"
+    changed=1
+fi
+
+want=$(sha256sum host/pyproject.toml | cut -d' ' -f1)
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
+    echo "deps: installing host[dev] into $VENV"
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e 'host[dev]'
+    echo "$want" > "$STAMP"
+    changed=1
+fi
+
+if [ $changed -eq 0 ]; then
+    echo "deps: all in place"
+fi
