@@ -251,39 +251,26 @@ def _md_layout(layout: Layout | None) -> str:
     )
 
 
-def render_tables_markdown(protocols: list[Protocol], framing: Framing) -> str:
+def render_tables_markdown(proto: Protocol) -> str:
     out = [
-        f"<!-- {BANNER.format(src='protocol/*.toml')} -->",
+        f"<!-- {BANNER.format(src=f'protocol/{proto.name}.toml')} -->",
         "",
-        "# Protocol tables",
+        f"# {proto.name} protocol {proto.major}.{proto.minor} (schema 0x{proto.schema_hash:08X})",
         "",
-        "Generated from the definitions; the prose is in [protocols.md](protocols.md).",
+        "Generated from the definition; the prose is in [protocols.md](protocols.md).",
+        f"Largest payload: {proto.max_payload} bytes (type + seq + body).",
         "",
-        "## Frame decoder errors",
-        "",
-        "| code | name |",
-        "|---|---|",
+        "| message | type to device | type to host | to device body | to host body |",
+        "|---|---|---|---|---|",
     ]
-    out += [f"| {v} | {k} |" for k, v in framing.decode_errors.items()]
-    for proto in protocols:
-        out += [
-            "",
-            f"## {proto.name} {proto.major}.{proto.minor} (schema 0x{proto.schema_hash:08X})",
-            "",
-            f"Largest payload: {proto.max_payload} bytes (type + seq + body).",
-            "",
-            "| message | type to device | type to host | to device body | to host body |",
-            "|---|---|---|---|---|",
-        ]
-        for m in proto.messages:
-            dev = f"0x{m.id:02X}" if m.to_device is not None else "-"
-            host = f"0x{m.id | proto.reply_flag:02X}" if m.to_host is not None else "-"
-            out.append(
-                f"| {m.name} | {dev} | {host} | {_md_layout(m.to_device)} "
-                f"| {_md_layout(m.to_host)} |"
-            )
-        for ename, members in proto.enums.items():
-            out += ["", f"`{ename}`: " + ", ".join(f"{k} = {v}" for k, v in members.items())]
+    for m in proto.messages:
+        dev = f"0x{m.id:02X}" if m.to_device is not None else "-"
+        host = f"0x{m.id | proto.reply_flag:02X}" if m.to_host is not None else "-"
+        out.append(
+            f"| {m.name} | {dev} | {host} | {_md_layout(m.to_device)} | {_md_layout(m.to_host)} |"
+        )
+    for ename, members in proto.enums.items():
+        out += ["", f"`{ename}`: " + ", ".join(f"{k} = {v}" for k, v in members.items())]
     return "\n".join(out) + "\n"
 
 
@@ -308,7 +295,8 @@ def outputs(root: Path) -> dict[Path, str]:
         py / "protocol" / "mona_spec.py": render_protocol_python(mona),
         py / "protocol" / "ccpu_spec.py": render_protocol_python(ccpu),
         py / "_version.py": render_version_python(version),
-        root / "docs" / "protocol-tables.md": render_tables_markdown([mona, ccpu], framing),
+        root / "docs" / "protocol-mona.md": render_tables_markdown(mona),
+        root / "docs" / "protocol-ccpu.md": render_tables_markdown(ccpu),
     }
 
 

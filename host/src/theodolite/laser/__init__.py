@@ -1,0 +1,1 @@
+"""Rotating-laser positioning: CCPU frames, angles, triangulation and the tools built on them."""
