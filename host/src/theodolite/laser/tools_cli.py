@@ -1,0 +1,156 @@
+"""`theodolite laser ...` tools: triangulate, error, calibrate-geometry, plan, track, replay."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from theodolite.errors import TheodoliteError
+
+GROUP = "laser"
+
+DEFAULT_SIGMA_DEG = 0.0205  # the thesis's measured angle std (Section 6.3, Fig. 6-7)
+DEFAULT_MC_SAMPLES = 200_000
+
+
+def parse_floats(text: str, count: int, what: str) -> np.ndarray:
+    """'1,2,3' -> array of count floats, or a TheodoliteError naming the option."""
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        values = np.array([])
+    if values.size != count or not np.all(np.isfinite(values)):
+        raise TheodoliteError(
+            f"{what} takes {count} comma-separated numbers, got {text!r} "
+            f"(write negative first values as {what}=-1,2,3)"
+        )
+    return values
+
+
+def _fmt_vec(v) -> str:
+    return "  ".join(f"{x:12.4f}" for x in v)
+
+
+def cmd_triangulate(args) -> int:
+    from theodolite.laser.geometry import triangulate
+    from theodolite.laser.uncertainty import propagate
+
+    phi = np.deg2rad(parse_floats(args.angles, 3, "--angles"))
+    if args.sigma_deg is None:
+        pos = triangulate(*phi, args.baseline)
+        result = {"position_mm": pos.tolist(), "std_mm": None, "cov_mm2": None, "gdop": None}
+    else:
+        if args.sigma_deg < 0:
+            raise TheodoliteError("--sigma-deg must be >= 0")
+        result = propagate(*phi, args.baseline, np.deg2rad(args.sigma_deg)).as_json()
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"position (mm)  x y z: {_fmt_vec(result['position_mm'])}")
+    if result["std_mm"] is not None:
+        print(f"std (mm)       x y z: {_fmt_vec(result['std_mm'])}")
+        print("covariance (mm^2):")
+        for row in result["cov_mm2"]:
+            print(f"    {_fmt_vec(row)}")
+        print(f"GDOP: {result['gdop']:.3f}  (sqrt(trace C) / (sigma * range))")
+    return 0
+
+
+def cmd_error(args) -> int:
+    from theodolite.laser.geometry import forward_angles, jacobian
+    from theodolite.laser.uncertainty import monte_carlo, propagate_point
+
+    point = parse_floats(args.position, 3, "--position")
+    if not args.sigma_deg > 0:
+        raise TheodoliteError("--sigma-deg must be > 0")
+    if args.samples < 1000:
+        raise TheodoliteError("--samples must be at least 1000 for a meaningful std")
+    sigma = np.deg2rad(args.sigma_deg)
+    analytic = propagate_point(point, args.baseline, sigma)
+    mc = monte_carlo(point, args.baseline, sigma, args.samples, np.random.default_rng(args.seed))
+    angles = forward_angles(point, args.baseline)
+    sens = jacobian(*angles, args.baseline) * np.pi / 180.0  # mm per degree
+    ratio = mc.std_mm / analytic.std_mm
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "position_mm": point.tolist(),
+                    "angles_deg": np.rad2deg(angles).tolist(),
+                    "sigma_deg": args.sigma_deg,
+                    "analytic_std_mm": analytic.std_mm.tolist(),
+                    "mc_std_mm": mc.std_mm.tolist(),
+                    "mc_bias_mm": (mc.mean_mm - point).tolist(),
+                    "mc_over_analytic": ratio.tolist(),
+                    "samples": mc.samples,
+                    "gdop": float(analytic.gdop),
+                    "sensitivity_mm_per_deg": sens.tolist(),
+                }
+            )
+        )
+        return 0
+    a, c, d = np.rad2deg(angles)
+    print(
+        f"point (mm): {point.tolist()}  baseline {args.baseline:g} mm  sigma {args.sigma_deg:g} deg"
+    )
+    print(f"angles (deg): phi_A {a:.4f}  phi_C {c:.4f}  phi_D {d:.4f}")
+    print(f"{'axis':>4}  {'analytic std':>13}  {'Monte-Carlo std':>15}  {'MC/analytic':>11}")
+    for name, s_a, s_m, r in zip("xyz", analytic.std_mm, mc.std_mm, ratio, strict=True):
+        print(f"{name:>4}  {s_a:10.4f} mm  {s_m:12.4f} mm  {r:11.4f}")
+    print(f"Monte-Carlo: {mc.samples} samples, seed {args.seed}; GDOP {float(analytic.gdop):.3f}")
+    print("sensitivity (mm per deg):  d/d phi_A   d/d phi_C   d/d phi_D")
+    for name, row in zip("xyz", sens, strict=True):
+        print(f"    {name}  " + "  ".join(f"{v:10.3f}" for v in row))
+    return 0
+
+
+def _add_baseline(p, required: bool = True) -> None:
+    p.add_argument(
+        "--baseline",
+        type=float,
+        required=required,
+        metavar="MM",
+        help="distance l between lasers A and C in mm",
+    )
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "triangulate",
+        help="geometric angles -> x, y, z (mm) with covariance and GDOP",
+        description=(
+            "Triangulate one receiver position from the three geometric angles in the GUIDE's "
+            "laser frame (phi_A, phi_C in (0, 180) deg; phi_D in (-90, 90) deg or a raw sweep "
+            "in (270, 360)). With --sigma-deg, first-order propagation through the full Jacobian "
+            "gives the 3x3 covariance, per-axis std and GDOP."
+        ),
+    )
+    _add_baseline(p)
+    p.add_argument("--angles", required=True, metavar="A,C,D", help="phi_A,phi_C,phi_D in deg")
+    p.add_argument("--sigma-deg", type=float, metavar="S", help="angle noise std in deg")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_triangulate)
+
+    p = subparsers.add_parser(
+        "error",
+        help="error analysis at a point: analytic std vs Monte-Carlo, sensitivities",
+        description=(
+            "The thesis's Section 6.3 error analysis for one point, done with the full Jacobian: "
+            "per-axis std from first-order propagation next to a Monte-Carlo estimate, and the "
+            "sensitivity of each coordinate to each angle (mm per deg)."
+        ),
+    )
+    p.add_argument("--position", required=True, metavar="X,Y,Z", help="point in mm (x > 0)")
+    _add_baseline(p)
+    p.add_argument(
+        "--sigma-deg",
+        type=float,
+        default=DEFAULT_SIGMA_DEG,
+        metavar="S",
+        help=f"angle noise std in deg (default {DEFAULT_SIGMA_DEG}, the thesis's)",
+    )
+    p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
+    p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_error)
