@@ -154,3 +154,61 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_error)
+    register_calibrate(subparsers)
+
+
+def cmd_calibrate_geometry(args) -> int:
+    from theodolite.laser.calibration import calibrate, load_points
+    from theodolite.laser.setup import load_setup, save_setup
+
+    setup = load_setup(args.setup)
+    points = load_points(args.points)
+    cal = calibrate(points, setup, fit_baseline=args.fit_baseline)
+    save_setup(cal.setup, args.output)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "unknowns": list(cal.unknowns),
+                    "values": cal.values.tolist(),
+                    "std": cal.std.tolist(),
+                    "rms_deg": cal.rms_deg,
+                    "residual_deg": cal.residual_deg.tolist(),
+                    "residual_mm": cal.residual_mm.tolist(),
+                    "output": str(args.output),
+                }
+            )
+        )
+        return 0
+    print(f"{len(points.known_mm)} points from {args.points}; fitted:")
+    for name, value, std in zip(cal.unknowns, cal.values, cal.std, strict=True):
+        unit = "mm" if name == "baseline" else "deg"
+        print(f"  {name:<14} {value:12.5f} {unit}  +- {std:.5f}")
+    print(f"angle residual rms {cal.rms_deg:.5f} deg")
+    heads = "".join(f"{h:>10}" for h in ("res A deg", "res C deg", "res D deg", "dx mm", "dy mm"))
+    print(f"{'line':>5}{heads}{'dz mm':>10}")
+    for line, rd, rm in zip(points.lines, cal.residual_deg, cal.residual_mm, strict=True):
+        cells = "".join(f"{v:10.5f}" for v in rd) + "".join(f"{v:10.3f}" for v in rm)
+        print(f"{line:>5}{cells}")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register_calibrate(subparsers) -> None:
+    p = subparsers.add_parser(
+        "calibrate-geometry",
+        help="fit per-laser zero offsets (and the baseline) from readings at known points",
+        description=(
+            "Least-squares fit of the per-laser zero offsets, and with --fit-baseline the "
+            "baseline, from raw sweep angles read at >= 3 known points (CSV columns "
+            "x_mm,y_mm,z_mm,raw_a_deg,raw_c_deg,raw_d_deg; points are tool positions, the "
+            "setup's tool offset is removed). Prints per-point residuals and writes the "
+            "updated setup atomically; refuses when the points do not constrain the unknowns."
+        ),
+    )
+    p.add_argument("points", help="CSV of known points and raw angle readings")
+    p.add_argument("--setup", required=True, help="setup TOML to start from (directions, tool)")
+    p.add_argument("-o", "--output", required=True, help="where to write the calibrated setup")
+    p.add_argument("--fit-baseline", action="store_true", help="also estimate the baseline")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_calibrate_geometry)
