@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 
 import numpy as np
@@ -155,6 +156,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_error)
     register_calibrate(subparsers)
+    register_plan(subparsers)
 
 
 def cmd_calibrate_geometry(args) -> int:
@@ -212,3 +214,85 @@ def register_calibrate(subparsers) -> None:
     p.add_argument("--fit-baseline", action="store_true", help="also estimate the baseline")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_calibrate_geometry)
+
+
+def _progress(label: str):
+    import sys
+
+    def report(done: int, total: int) -> None:
+        width = 30
+        filled = width * done // max(1, total)
+        end = "\n" if done >= total else ""
+        print(
+            f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}",
+            end=end,
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return report
+
+
+def cmd_plan(args) -> int:
+    from theodolite.fileio import atomic_write_text
+    from theodolite.laser.placement import coverage, load_room, plot_plan, solve
+
+    room = load_room(args.room)
+    cover = coverage(room, progress=None if args.json else _progress("line of sight"))
+    plan = solve(cover, exact_max=0 if args.greedy else args.exact_max)
+    chosen = room.candidates[plan.chosen]
+    seen = cover[:, plan.chosen].sum(axis=1)
+    result = {
+        "format": "theodolite.laser-plan/1",
+        "method": plan.method,
+        "transmitters": len(plan.chosen),
+        "lower_bound": plan.lower_bound,
+        "mount_points_mm": chosen.tolist(),
+        "candidates": len(room.candidates),
+        "field_points": len(room.field),
+        "uncoverable_points": len(plan.uncoverable),
+        "min_in_view": int(seen.min()),
+    }
+    if args.output:
+        atomic_write_text(args.output, json.dumps(result, indent=2) + "\n")
+    if args.png:
+        plot_plan(room, cover, plan, args.png)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(
+        f"{len(room.field)} field points, {len(room.candidates)} candidate mount points, "
+        f"range {room.max_range_mm:g} mm, {len(room.obstacles)} obstacles"
+    )
+    print(f"{len(plan.chosen)} transmitters by {plan.method} (LP lower bound {plan.lower_bound:g})")
+    for p in chosen:
+        print(f"  mount at x {p[0]:8.1f}  y {p[1]:8.1f}  z {p[2]:8.1f} mm")
+    if len(plan.uncoverable):
+        print(f"warning: {len(plan.uncoverable)} field points are seen by no candidate at all")
+    for name in ("output", "png"):
+        if getattr(args, name):
+            print(f"wrote {getattr(args, name)}")
+    return 0
+
+
+def register_plan(subparsers) -> None:
+    from theodolite.laser.placement import EXACT_MAX_CANDIDATES
+
+    p = subparsers.add_parser(
+        "plan",
+        help="transmitter placement: fewest mount points covering the navigation field",
+        description=(
+            "Thesis Section 3.2.1 as a set cover: each candidate mount point covers the field "
+            "points it sees (line of sight past box obstacles, within max range); the fewest "
+            "candidates covering every coverable point are found exactly by integer programming "
+            f"(scipy milp) up to --exact-max candidates (default {EXACT_MAX_CANDIDATES}), "
+            "greedily beyond. The room file format is in docs/laser-tools.md."
+        ),
+    )
+    p.add_argument("room", help="room JSON (theodolite.laser-room/1)")
+    p.add_argument("--png", help="write a coverage plot (top and side views)")
+    p.add_argument("-o", "--output", help="write the plan as JSON")
+    p.add_argument("--exact-max", type=int, default=EXACT_MAX_CANDIDATES, help=argparse.SUPPRESS)
+    p.add_argument("--greedy", action="store_true", help="skip the exact solver")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_plan)
