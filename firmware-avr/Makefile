@@ -9,9 +9,9 @@ AVRDUDE_PORT ?= $(PORT)
 
 BUILD := build
 TARGET := mona
-FW_SRCS := src/main.c src/uart.c src/frame.c src/handler.c
+FW_SRCS := src/main.c src/uart.c src/frame.c src/handler.c src/bearing.c
 # Hardware-free modules: built for the AVR and also for the host tests.
-PURE_SRCS := src/frame.c src/handler.c
+PURE_SRCS := src/frame.c src/handler.c src/bearing.c
 
 AVR_CC := avr-gcc
 AVR_OBJCOPY := avr-objcopy
@@ -28,7 +28,7 @@ SIMAVR_LIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread
 AVR_OBJS := $(FW_SRCS:src/%.c=$(BUILD)/avr/%.o)
 HOST_TESTS := $(patsubst test/%.c,$(BUILD)/host/%,$(wildcard test/*.c))
 
-.PHONY: all firmware host-tests sim flash size clean help
+.PHONY: all firmware host-tests host-lib sim flash size clean help
 
 all: firmware ## build build/mona.elf, .hex, .eep, .map and print the size report
 
@@ -58,7 +58,13 @@ host-tests: $(HOST_TESTS) ## build the host-side C test programs (pytest runs th
 
 $(BUILD)/host/%: test/%.c $(PURE_SRCS) $(wildcard src/*.h)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(HOST_CFLAGS) $< $(PURE_SRCS) -o $@
+	$(HOST_CC) $(HOST_CFLAGS) $< $(PURE_SRCS) -o $@ -lm
+
+host-lib: $(BUILD)/host/libbearing.so ## the bearing kernel as a shared library (host ctypes)
+
+$(BUILD)/host/libbearing.so: src/bearing.c src/bearing.h src/mona_protocol.h
+	@mkdir -p $(@D)
+	$(HOST_CC) $(HOST_CFLAGS) -fPIC -shared $< -o $@
 
 sim: $(BUILD)/virtual_board ## build the simavr harness (the virtual Mona board)
 

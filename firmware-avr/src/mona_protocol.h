@@ -7,7 +7,7 @@
 
 #define MONA_PROTO_MAJOR 1u
 #define MONA_PROTO_MINOR 0u
-#define MONA_SCHEMA_HASH 0x59CB1C0Bul
+#define MONA_SCHEMA_HASH 0xF03C51AEul
 #define MONA_MAX_PAYLOAD 80u
 #define MONA_REPLY_FLAG 0x80u
 
@@ -73,5 +73,142 @@ typedef struct __attribute__((packed)) {
     uint32_t schema_hash;
 } mona_ping_to_host_t;
 _Static_assert(sizeof(mona_ping_to_host_t) == MONA_PING_TO_HOST_LEN, "mona_ping_to_host_t layout");
+
+/* INFO: Versions, weight store status and the sampling configuration. */
+#define MONA_INFO_ID 0x02u
+#define MONA_INFO_TO_DEVICE_TYPE 0x02u
+#define MONA_INFO_TO_DEVICE_LEN 0u
+#define MONA_INFO_TO_HOST_TYPE 0x82u
+#define MONA_INFO_TO_HOST_LEN 19u
+typedef struct __attribute__((packed)) {
+    uint8_t fw_major;
+    uint8_t fw_minor;
+    uint8_t fw_patch;
+    uint8_t proto_major;
+    uint8_t proto_minor;
+    uint32_t schema_hash;
+    uint8_t weight_status; /* enum mona_weight_status */
+    uint16_t weight_seq;
+    uint16_t robot_id;
+    uint8_t window; /* enum mona_window */
+    uint8_t emit; /* enum mona_emit */
+    uint8_t samples;
+    uint16_t set_us;
+} mona_info_to_host_t;
+_Static_assert(sizeof(mona_info_to_host_t) == MONA_INFO_TO_HOST_LEN, "mona_info_to_host_t layout");
+
+/* READ_RAW: Average the next `sets` measurement sets (1..16): ambient-corrected counts per sensor. */
+#define MONA_READ_RAW_ID 0x03u
+#define MONA_READ_RAW_TO_DEVICE_TYPE 0x03u
+#define MONA_READ_RAW_TO_DEVICE_LEN 1u
+typedef struct __attribute__((packed)) {
+    uint8_t sets;
+} mona_read_raw_to_device_t;
+_Static_assert(sizeof(mona_read_raw_to_device_t) == MONA_READ_RAW_TO_DEVICE_LEN, "mona_read_raw_to_device_t layout");
+#define MONA_READ_RAW_TO_HOST_TYPE 0x83u
+#define MONA_READ_RAW_TO_HOST_LEN 18u
+typedef struct __attribute__((packed)) {
+    uint8_t sets;
+    uint8_t saturated;
+    uint16_t s[8];
+} mona_read_raw_to_host_t;
+_Static_assert(sizeof(mona_read_raw_to_host_t) == MONA_READ_RAW_TO_HOST_LEN, "mona_read_raw_to_host_t layout");
+
+/* GET_BEARING: The bearing of the latest measurement set and the intensities it came from. */
+#define MONA_GET_BEARING_ID 0x04u
+#define MONA_GET_BEARING_TO_DEVICE_TYPE 0x04u
+#define MONA_GET_BEARING_TO_DEVICE_LEN 0u
+#define MONA_GET_BEARING_TO_HOST_TYPE 0x84u
+#define MONA_GET_BEARING_TO_HOST_LEN 24u
+typedef struct __attribute__((packed)) {
+    uint8_t status; /* enum mona_bearing_status */
+    int16_t angle;
+    uint16_t signal;
+    uint8_t active;
+    uint8_t saturated;
+    uint8_t centre;
+    uint16_t s[8];
+} mona_get_bearing_to_host_t;
+_Static_assert(sizeof(mona_get_bearing_to_host_t) == MONA_GET_BEARING_TO_HOST_LEN, "mona_get_bearing_to_host_t layout");
+
+/* STREAM: Send BEARING frames every period_ms (rounded up to whole measurement sets); 0 stops. */
+#define MONA_STREAM_ID 0x05u
+#define MONA_STREAM_TO_DEVICE_TYPE 0x05u
+#define MONA_STREAM_TO_DEVICE_LEN 2u
+typedef struct __attribute__((packed)) {
+    uint16_t period_ms;
+} mona_stream_to_device_t;
+_Static_assert(sizeof(mona_stream_to_device_t) == MONA_STREAM_TO_DEVICE_LEN, "mona_stream_to_device_t layout");
+#define MONA_STREAM_TO_HOST_TYPE 0x85u
+#define MONA_STREAM_TO_HOST_LEN 2u
+typedef struct __attribute__((packed)) {
+    uint16_t sets;
+} mona_stream_to_host_t;
+_Static_assert(sizeof(mona_stream_to_host_t) == MONA_STREAM_TO_HOST_LEN, "mona_stream_to_host_t layout");
+
+/* BEARING: A streamed bearing (unsolicited; seq counts frames); same fields as GET_BEARING. */
+#define MONA_BEARING_ID 0x06u
+#define MONA_BEARING_TO_HOST_TYPE 0x86u
+#define MONA_BEARING_TO_HOST_LEN 24u
+typedef struct __attribute__((packed)) {
+    uint8_t status; /* enum mona_bearing_status */
+    int16_t angle;
+    uint16_t signal;
+    uint8_t active;
+    uint8_t saturated;
+    uint8_t centre;
+    uint16_t s[8];
+} mona_bearing_to_host_t;
+_Static_assert(sizeof(mona_bearing_to_host_t) == MONA_BEARING_TO_HOST_LEN, "mona_bearing_to_host_t layout");
+
+/* GET_WEIGHTS: The weights in use, as stored (eta and lambda are multiples of 2^-14). */
+#define MONA_GET_WEIGHTS_ID 0x07u
+#define MONA_GET_WEIGHTS_TO_DEVICE_TYPE 0x07u
+#define MONA_GET_WEIGHTS_TO_DEVICE_LEN 0u
+#define MONA_GET_WEIGHTS_TO_HOST_TYPE 0x87u
+#define MONA_GET_WEIGHTS_TO_HOST_LEN 70u
+typedef struct __attribute__((packed)) {
+    float eta[8];
+    float lam[8];
+    uint8_t window; /* enum mona_window */
+    uint16_t robot_id;
+    uint8_t weight_status; /* enum mona_weight_status */
+    uint16_t weight_seq;
+} mona_get_weights_to_host_t;
+_Static_assert(sizeof(mona_get_weights_to_host_t) == MONA_GET_WEIGHTS_TO_HOST_LEN, "mona_get_weights_to_host_t layout");
+
+/* SET_WEIGHTS: Validate (finite, 0 <= v <= 2, known window), commit to the inactive EEPROM slot, use. */
+#define MONA_SET_WEIGHTS_ID 0x08u
+#define MONA_SET_WEIGHTS_TO_DEVICE_TYPE 0x08u
+#define MONA_SET_WEIGHTS_TO_DEVICE_LEN 67u
+typedef struct __attribute__((packed)) {
+    float eta[8];
+    float lam[8];
+    uint8_t window; /* enum mona_window */
+    uint16_t robot_id;
+} mona_set_weights_to_device_t;
+_Static_assert(sizeof(mona_set_weights_to_device_t) == MONA_SET_WEIGHTS_TO_DEVICE_LEN, "mona_set_weights_to_device_t layout");
+#define MONA_SET_WEIGHTS_TO_HOST_TYPE 0x88u
+#define MONA_SET_WEIGHTS_TO_HOST_LEN 3u
+typedef struct __attribute__((packed)) {
+    uint8_t weight_status; /* enum mona_weight_status */
+    uint16_t weight_seq;
+} mona_set_weights_to_host_t;
+_Static_assert(sizeof(mona_set_weights_to_host_t) == MONA_SET_WEIGHTS_TO_HOST_LEN, "mona_set_weights_to_host_t layout");
+
+/* EMIT: Own IR emitters off, on, or modulated (500 Hz square wave) to act as a neighbour. */
+#define MONA_EMIT_ID 0x09u
+#define MONA_EMIT_TO_DEVICE_TYPE 0x09u
+#define MONA_EMIT_TO_DEVICE_LEN 1u
+typedef struct __attribute__((packed)) {
+    uint8_t mode; /* enum mona_emit */
+} mona_emit_to_device_t;
+_Static_assert(sizeof(mona_emit_to_device_t) == MONA_EMIT_TO_DEVICE_LEN, "mona_emit_to_device_t layout");
+#define MONA_EMIT_TO_HOST_TYPE 0x89u
+#define MONA_EMIT_TO_HOST_LEN 1u
+typedef struct __attribute__((packed)) {
+    uint8_t mode; /* enum mona_emit */
+} mona_emit_to_host_t;
+_Static_assert(sizeof(mona_emit_to_host_t) == MONA_EMIT_TO_HOST_LEN, "mona_emit_to_host_t layout");
 
 #endif

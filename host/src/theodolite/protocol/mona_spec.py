@@ -44,6 +44,145 @@ PROTOCOL = Protocol(
                 )
             ),
         ),
+        Message(
+            'INFO',
+            0x02,
+            'Versions, weight store status and the sampling configuration.',
+            Layout(()),
+            Layout(
+                (
+                    Field('fw_major', 'u8', 1, None),
+                    Field('fw_minor', 'u8', 1, None),
+                    Field('fw_patch', 'u8', 1, None),
+                    Field('proto_major', 'u8', 1, None),
+                    Field('proto_minor', 'u8', 1, None),
+                    Field('schema_hash', 'u32', 1, None),
+                    Field('weight_status', 'u8', 1, 'weight_status'),
+                    Field('weight_seq', 'u16', 1, None),
+                    Field('robot_id', 'u16', 1, None),
+                    Field('window', 'u8', 1, 'window'),
+                    Field('emit', 'u8', 1, 'emit'),
+                    Field('samples', 'u8', 1, None),
+                    Field('set_us', 'u16', 1, None),
+                )
+            ),
+        ),
+        Message(
+            'READ_RAW',
+            0x03,
+            'Average the next `sets` measurement sets (1..16): ambient-corrected counts per sensor.',
+            Layout(
+                (
+                    Field('sets', 'u8', 1, None),
+                )
+            ),
+            Layout(
+                (
+                    Field('sets', 'u8', 1, None),
+                    Field('saturated', 'u8', 1, None),
+                    Field('s', 'u16', 8, None),
+                )
+            ),
+        ),
+        Message(
+            'GET_BEARING',
+            0x04,
+            'The bearing of the latest measurement set and the intensities it came from.',
+            Layout(()),
+            Layout(
+                (
+                    Field('status', 'u8', 1, 'bearing_status'),
+                    Field('angle', 'i16', 1, None),
+                    Field('signal', 'u16', 1, None),
+                    Field('active', 'u8', 1, None),
+                    Field('saturated', 'u8', 1, None),
+                    Field('centre', 'u8', 1, None),
+                    Field('s', 'u16', 8, None),
+                )
+            ),
+        ),
+        Message(
+            'STREAM',
+            0x05,
+            'Send BEARING frames every period_ms (rounded up to whole measurement sets); 0 stops.',
+            Layout(
+                (
+                    Field('period_ms', 'u16', 1, None),
+                )
+            ),
+            Layout(
+                (
+                    Field('sets', 'u16', 1, None),
+                )
+            ),
+        ),
+        Message(
+            'BEARING',
+            0x06,
+            'A streamed bearing (unsolicited; seq counts frames); same fields as GET_BEARING.',
+            None,
+            Layout(
+                (
+                    Field('status', 'u8', 1, 'bearing_status'),
+                    Field('angle', 'i16', 1, None),
+                    Field('signal', 'u16', 1, None),
+                    Field('active', 'u8', 1, None),
+                    Field('saturated', 'u8', 1, None),
+                    Field('centre', 'u8', 1, None),
+                    Field('s', 'u16', 8, None),
+                )
+            ),
+        ),
+        Message(
+            'GET_WEIGHTS',
+            0x07,
+            'The weights in use, as stored (eta and lambda are multiples of 2^-14).',
+            Layout(()),
+            Layout(
+                (
+                    Field('eta', 'f32', 8, None),
+                    Field('lam', 'f32', 8, None),
+                    Field('window', 'u8', 1, 'window'),
+                    Field('robot_id', 'u16', 1, None),
+                    Field('weight_status', 'u8', 1, 'weight_status'),
+                    Field('weight_seq', 'u16', 1, None),
+                )
+            ),
+        ),
+        Message(
+            'SET_WEIGHTS',
+            0x08,
+            'Validate (finite, 0 <= v <= 2, known window), commit to the inactive EEPROM slot, use.',
+            Layout(
+                (
+                    Field('eta', 'f32', 8, None),
+                    Field('lam', 'f32', 8, None),
+                    Field('window', 'u8', 1, 'window'),
+                    Field('robot_id', 'u16', 1, None),
+                )
+            ),
+            Layout(
+                (
+                    Field('weight_status', 'u8', 1, 'weight_status'),
+                    Field('weight_seq', 'u16', 1, None),
+                )
+            ),
+        ),
+        Message(
+            'EMIT',
+            0x09,
+            'Own IR emitters off, on, or modulated (500 Hz square wave) to act as a neighbour.',
+            Layout(
+                (
+                    Field('mode', 'u8', 1, 'emit'),
+                )
+            ),
+            Layout(
+                (
+                    Field('mode', 'u8', 1, 'emit'),
+                )
+            ),
+        ),
     ),
-    schema_hash=0x59CB1C0B,
+    schema_hash=0xF03C51AE,
 )

@@ -1,0 +1,69 @@
+/*
+ * Weighted bearing of a neighbour from 8 IR intensities (paper Eq. 3) in fixed point.
+ * Hardware-free: the firmware, the host tests and the host's ctypes kernel build this file.
+ * Formats and error budget: docs/firmware-avr.md, "Bearing kernel".
+ */
+#ifndef BEARING_H
+#define BEARING_H
+
+#include <stdint.h>
+
+#include "mona_protocol.h"
+
+#define BEARING_SENSORS 8u
+#define BEARING_WEIGHT_ONE 16384u   /* eta and lambda are Q2.14: 1.0 */
+#define BEARING_WEIGHT_MAX 32768u   /* 2.0, the upper bound of the paper's weights */
+#define BEARING_S_MAX 4095u         /* intensities are clamped to 12 bits (the ADC gives 10) */
+#define BEARING_THRESHOLD 8u        /* counts: a sensor below this sees no neighbour */
+#define BEARING_BAM_PER_SENSOR 8192 /* 45 deg in bam16 (65536 per turn) */
+
+/* Weights as stored in EEPROM: per physical sensor IR1..IR8. */
+typedef struct {
+    uint16_t eta[BEARING_SENSORS];    /* Q2.14, 0..2 */
+    uint16_t lambda[BEARING_SENSORS]; /* Q2.14, 0..2 */
+    uint8_t window;                   /* mona_window_t */
+} bearing_weights_t;
+
+/*
+ * Coefficients precomputed from the weights, one row per window centre c. The sensor at
+ * offset k (-2..2) from c sits at lambda * k * 45 deg, so row c holds, for the sensors
+ * c, c+1, c-1, c+2, c-2: eta cos(lambda k 45) (5 values), then for c+1, c-1, c+2, c-2:
+ * eta sin(lambda k 45) (4 values; the centre's is 0). All are scaled by one power of two
+ * (atan2 does not change) so that the largest magnitude lies in [2^14, 2^15).
+ */
+#define BEARING_ROW 9u
+typedef struct {
+    int16_t row[BEARING_SENSORS][BEARING_ROW]; /* Q1.15 after the common scaling */
+    uint8_t window;
+} bearing_model_t;
+
+typedef struct {
+    int16_t angle;     /* bam16: 65536 = 360 deg, 0 = IR1, clockwise (towards IR2) positive */
+    uint16_t signal;   /* sum of the five window intensities, counts */
+    uint8_t status;    /* mona_bearing_status_t */
+    uint8_t active;    /* sensors (of 8) at or above BEARING_THRESHOLD */
+    uint8_t saturated; /* bit i: sensor i saturated (passed through from sampling) */
+    uint8_t centre;    /* 0-based sensor at the window centre (0 for the front window) */
+} bearing_result_t;
+
+/* Default weights: eta = lambda = 1, front window. */
+void bearing_weights_default(bearing_weights_t *w);
+
+/* Precompute the coefficients (CORDIC in integers: the same bits on every compiler). */
+void bearing_model_load(bearing_model_t *m, const bearing_weights_t *w);
+
+/* One bearing from intensities s[8] (IR1..IR8, counts). */
+void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated,
+                     bearing_result_t *out);
+
+/* A batch of n bearings from s[n][8] (the host kernel's single call per batch). */
+void bearing_compute_batch(const bearing_weights_t *w, const uint16_t *s, uint32_t n,
+                           int16_t *angle, uint8_t *status, uint8_t *centre);
+
+/* cos and sin of an angle in bam32 (2^32 per turn), Q1.30; exposed for the host tests. */
+void bearing_cordic(uint32_t angle_bam32, int32_t *cos_q30, int32_t *sin_q30);
+
+/* atan2(y, x) in bam16 for the kernel's integer sums; exposed for the host tests. */
+int16_t bearing_atan2(int32_t y, int32_t x);
+
+#endif
