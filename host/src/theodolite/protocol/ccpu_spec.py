@@ -4,26 +4,94 @@ from theodolite.protocol.schema import Field, Layout, Message, Protocol
 
 PROTOCOL = Protocol(
     name='ccpu',
-    major=0,
-    minor=1,
+    major=1,
+    minor=0,
     max_payload=96,
     reply_flag=0x00,
     enums={
         'mode': {'IDLE': 0, 'ACQUISITION': 1, 'TRACKING': 2},
+        'fault_bit': {'STALL_A': 0, 'STALL_C': 1, 'STALL_D': 2, 'ILLEGAL_A': 3, 'ILLEGAL_C': 4, 'ILLEGAL_D': 5, 'FRAME_DROPPED': 6, 'COMMAND_ERROR': 7},
+        'capture_flag': {'STALL': 0, 'NO_HIT': 1, 'REFLECTION': 2, 'MISSED': 3, 'TRACKING': 4, 'ILLEGAL': 5, 'DRAIN_CUT': 6},
     },
     messages=(
         Message(
             'STATUS',
             0x01,
-            'Periodic sync/status frame.',
-            None,
+            'Sync/status frame: sent periodically, after every accepted command, and on request.',
+            Layout(()),
             Layout(
                 (
                     Field('mode', 'u8', 1, 'mode'),
                     Field('faults', 'u16', 1, None),
+                    Field('laser_mask', 'u8', 1, None),
+                    Field('rev_counts', 'u32', 3, None),
+                    Field('clk_hz', 'u32', 1, None),
+                    Field('schema_hash', 'u32', 1, None),
+                    Field('commands_ok', 'u8', 1, None),
+                    Field('command_errors', 'u8', 1, None),
+                    Field('frames_dropped', 'u8', 1, None),
+                    Field('last_command_seq', 'u8', 1, None),
                 )
             ),
         ),
+        Message(
+            'CAPTURE',
+            0x02,
+            'One laser window: per photodiode the counts and clock timing of the widest pulse.',
+            None,
+            Layout(
+                (
+                    Field('laser', 'u8', 1, None),
+                    Field('flags', 'u8', 1, None),
+                    Field('rev_count', 'u32', 1, None),
+                    Field('start_count', 'u32', 1, None),
+                    Field('rise_count', 'u32', 4, None),
+                    Field('fall_count', 'u32', 4, None),
+                    Field('rise_dt', 'u16', 4, None),
+                    Field('rise_span', 'u16', 4, None),
+                    Field('fall_dt', 'u16', 4, None),
+                    Field('fall_span', 'u16', 4, None),
+                    Field('pulses', 'u8', 4, None),
+                )
+            ),
+        ),
+        Message(
+            'SET_MODE',
+            0x10,
+            'Switch between idle, acquisition and tracking.',
+            Layout(
+                (
+                    Field('mode', 'u8', 1, 'mode'),
+                )
+            ),
+            None,
+        ),
+        Message(
+            'SET_WINDOW',
+            0x11,
+            'Tracking window of one laser, in counts since its beam-break; lo > hi wraps past zero.',
+            Layout(
+                (
+                    Field('laser', 'u8', 1, None),
+                    Field('lo', 'u32', 1, None),
+                    Field('hi', 'u32', 1, None),
+                )
+            ),
+            None,
+        ),
+        Message(
+            'SET_CONFIG',
+            0x12,
+            'Laser enable mask, glitch-filter width (clocks) and motor timeout (microseconds).',
+            Layout(
+                (
+                    Field('laser_mask', 'u8', 1, None),
+                    Field('glitch_width', 'u8', 1, None),
+                    Field('motor_timeout_us', 'u32', 1, None),
+                )
+            ),
+            None,
+        ),
     ),
-    schema_hash=0xD276BC7D,
+    schema_hash=0x72DA7210,
 )

@@ -1,0 +1,66 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// Per-motor angle counter: counts encoder steps all the time, restarts at zero on the motor's
+// beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
+// the host can normalise by the measured count. It also ages the beam-break in microsecond
+// ticks; a motor without a beam-break for timeout_us is reported as stalled.
+module angle_counter #(
+    parameter integer COUNTER_WIDTH = 32,
+    parameter integer AGE_W = 24
+) (
+    input  wire                     clk,
+    input  wire                     rst,
+    input  wire                     step,
+    input  wire                     up,
+    input  wire                     beam_rise,   // strobe: the beam-break edge
+    input  wire                     tick_us,     // strobe once per microsecond
+    input  wire [AGE_W-1:0]         timeout_us,
+
+    output wire [COUNTER_WIDTH-1:0] count,       // steps since the last beam-break
+    output wire [COUNTER_WIDTH-1:0] rev_count,   // steps in the last full revolution
+    output wire                     zeroed,      // a beam-break has been seen since reset
+    output wire                     rev_valid,   // rev_count holds a full revolution
+    output wire                     stalled      // no beam-break for timeout_us
+);
+
+    reg [COUNTER_WIDTH-1:0] count_reg = {COUNTER_WIDTH{1'b0}};
+    reg [COUNTER_WIDTH-1:0] rev_count_reg = {COUNTER_WIDTH{1'b0}};
+    reg                     zeroed_reg = 1'b0;
+    reg                     rev_valid_reg = 1'b0;
+    reg [AGE_W-1:0]         age_reg = {AGE_W{1'b0}};
+
+    wire [COUNTER_WIDTH-1:0] delta = step ? (up ? {{COUNTER_WIDTH-1{1'b0}}, 1'b1}
+                                                : {COUNTER_WIDTH{1'b1}})
+                                          : {COUNTER_WIDTH{1'b0}};
+
+    assign count = count_reg;
+    assign rev_count = rev_count_reg;
+    assign zeroed = zeroed_reg;
+    assign rev_valid = rev_valid_reg;
+    assign stalled = (age_reg >= timeout_us);
+
+    always @(posedge clk) begin
+        if (rst) begin
+            count_reg <= {COUNTER_WIDTH{1'b0}};
+            zeroed_reg <= 1'b0;
+            rev_valid_reg <= 1'b0;
+            age_reg <= {AGE_W{1'b0}};
+        end else if (beam_rise) begin
+            // a step in the same clock counts after the reset: the beam-break comes first
+            count_reg <= delta;
+            if (zeroed_reg) begin
+                rev_count_reg <= count_reg;
+                rev_valid_reg <= 1'b1;
+            end
+            zeroed_reg <= 1'b1;
+            age_reg <= {AGE_W{1'b0}};
+        end else begin
+            count_reg <= count_reg + delta;
+            if (tick_us && age_reg != {AGE_W{1'b1}}) age_reg <= age_reg + 1'b1;
+        end
+    end
+
+endmodule
+
+`default_nettype wire

@@ -1,0 +1,388 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// CCPU: the central control and processing unit of the rotating-laser system (docs/ccpu.md).
+// Conditions every asynchronous input, decodes the three encoders, keeps per-motor angle
+// counters, captures photodiode edges against the active laser's counter with clock timing for
+// interpolation, sequences the lasers, and reports CAPTURE and STATUS frames over the UART while
+// taking commands back on the same UART.
+module ccpu_top #(
+    parameter integer LASERS = 3,
+    parameter integer PHOTOS = 4,
+    parameter integer COUNTER_WIDTH = 32,
+    parameter integer CLK_HZ = 48_000_000,
+    parameter integer BAUD = 1_000_000,
+    parameter integer X2_XOR = 0,
+    parameter integer COUNTS_PER_REV = 20504,
+    parameter integer STATUS_PERIOD_US = 100_000,
+    parameter integer DEFAULT_TIMEOUT_US = 250_000,
+    parameter integer DEFAULT_GLITCH = 4,
+    parameter integer DRAIN_STEPS = 1024
+) (
+    input  wire              clk,
+    input  wire              rst,
+
+    // transmitter: encoders and beam-break sensors per motor, laser power per laser
+    input  wire [LASERS-1:0] enc_a,
+    input  wire [LASERS-1:0] enc_b,
+    input  wire [LASERS-1:0] beam,
+    output wire [LASERS-1:0] laser_en,
+
+    // receiver: photodiode comparators
+    input  wire [PHOTOS-1:0] photo,
+
+    // host UART
+    input  wire              rxd,
+    output wire              txd,
+
+    // health, for LEDs: a motor is ok when it has a beam-break within the timeout
+    output wire [LASERS-1:0] motor_ok
+);
+
+    /* verilator lint_off UNUSEDPARAM */
+    `include "ccpu_protocol.vh"
+    /* verilator lint_on UNUSEDPARAM */
+
+    localparam integer W = COUNTER_WIDTH;
+    localparam integer AI = $clog2(LASERS);
+    localparam integer AGE_W = 24;
+    localparam integer TIME_W = 16;
+    localparam integer IN_W = 3 * LASERS + PHOTOS;
+    localparam integer US_DIV = CLK_HZ / 1_000_000;
+    localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
+    localparam integer STAT_BYTES = CCPU_STATUS_LEN;
+
+    // ------------------------------------------------------------ time base
+    reg [7:0] us_div_reg = 8'd0;
+    reg       tick_us_reg = 1'b0;
+    always @(posedge clk) begin
+        tick_us_reg <= 1'b0;
+        if (rst || us_div_reg == US_DIV[7:0] - 8'd1) begin
+            us_div_reg <= 8'd0;
+            tick_us_reg <= ~rst;
+        end else begin
+            us_div_reg <= us_div_reg + 8'd1;
+        end
+    end
+
+    // ------------------------------------------------------------ configuration (commands)
+    wire [7:0]          rx_byte;
+    wire                rx_valid;
+    wire [7:0]          mode;
+    wire [LASERS-1:0]   laser_mask;
+    wire [7:0]          glitch_width;
+    wire [AGE_W-1:0]    timeout_us;
+    wire [LASERS*W-1:0] win_lo;
+    wire [LASERS*W-1:0] win_hi;
+    wire                status_request;
+    wire                cmd_ok;
+    wire                cmd_error;
+    wire [7:0]          last_seq;
+
+    uart_rx #(.CLK_HZ(CLK_HZ), .BAUD(BAUD)) rx (
+        .clk(clk), .rst(rst), .rxd(rxd), .data(rx_byte), .valid(rx_valid),
+        /* verilator lint_off PINCONNECTEMPTY */
+        .framing_error()
+        /* verilator lint_on PINCONNECTEMPTY */
+    );
+
+    cmd_rx #(
+        .LASERS(LASERS), .COUNTER_WIDTH(W), .AGE_W(AGE_W), .DEFAULT_MODE(CCPU_MODE_ACQUISITION),
+        .DEFAULT_GLITCH(DEFAULT_GLITCH[7:0]), .DEFAULT_TIMEOUT_US(DEFAULT_TIMEOUT_US)
+    ) cmd (
+        .clk(clk), .rst(rst), .rx_data(rx_byte), .rx_valid(rx_valid),
+        .mode(mode), .laser_mask(laser_mask), .glitch_width(glitch_width),
+        .timeout_us(timeout_us), .win_lo(win_lo), .win_hi(win_hi),
+        .status_request(status_request), .cmd_ok(cmd_ok), .cmd_error(cmd_error),
+        .last_seq(last_seq)
+    );
+
+    // ------------------------------------------------------------ inputs
+    // encoders use levels, beam-breaks rises, photodiodes both edges: the rest is unused
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [IN_W-1:0] in_level;
+    wire [IN_W-1:0] in_rise;
+    wire [IN_W-1:0] in_fall;
+    /* verilator lint_on UNUSEDSIGNAL */
+
+    input_filter #(.WIDTH(IN_W), .FILTER_W(8)) inputs (
+        .clk(clk), .rst(rst), .min_width(glitch_width),
+        .in_async({photo, beam, enc_b, enc_a}),
+        .level(in_level), .rise(in_rise), .fall(in_fall)
+    );
+
+    wire [PHOTOS-1:0] pd_rise = in_rise[3*LASERS +: PHOTOS];
+    wire [PHOTOS-1:0] pd_fall = in_fall[3*LASERS +: PHOTOS];
+    wire [LASERS-1:0] beam_rise = in_rise[2*LASERS +: LASERS];
+
+    // ------------------------------------------------------------ encoders and counters
+    wire [LASERS-1:0]   steps;
+    wire [LASERS-1:0]   ups;
+    wire [LASERS-1:0]   illegal;
+    wire [LASERS*W-1:0] counts;
+    wire [LASERS*W-1:0] rev_counts;
+    wire [LASERS-1:0]   zeroed;
+    wire [LASERS-1:0]   rev_valid;
+    wire [LASERS-1:0]   stalled;
+
+    genvar g;
+    generate
+        for (g = 0; g < LASERS; g = g + 1) begin : motor
+            quad_decoder #(.X2_XOR(X2_XOR)) dec (
+                .clk(clk), .rst(rst), .a(in_level[g]), .b(in_level[LASERS + g]),
+                .step(steps[g]), .up(ups[g]), .illegal(illegal[g])
+            );
+            angle_counter #(.COUNTER_WIDTH(W), .AGE_W(AGE_W)) ctr (
+                .clk(clk), .rst(rst), .step(steps[g]), .up(ups[g]), .beam_rise(beam_rise[g]),
+                .tick_us(tick_us_reg), .timeout_us(timeout_us),
+                .count(counts[g*W +: W]), .rev_count(rev_counts[g*W +: W]),
+                .zeroed(zeroed[g]), .rev_valid(rev_valid[g]), .stalled(stalled[g])
+            );
+        end
+    endgenerate
+
+    assign motor_ok = zeroed & ~stalled;
+
+    // ------------------------------------------------------------ sequencer
+    wire [AI-1:0] active;
+    wire          capture_clear;
+    wire          capture_accept;
+    wire          frame_start;
+    wire          frame_done;
+    wire [7:0]    cap_flags;
+    wire [W-1:0]  start_count;
+    wire          capture_busy;
+    wire          capture_hit;
+    wire          capture_reflection;
+
+    laser_sequencer #(
+        .LASERS(LASERS), .COUNTER_WIDTH(W), .COUNTS_PER_REV(COUNTS_PER_REV),
+        .DRAIN_STEPS(DRAIN_STEPS)
+    ) seq (
+        .clk(clk), .rst(rst), .mode(mode), .laser_mask(laser_mask),
+        .zeroed(zeroed), .stalled(stalled), .rev_valid(rev_valid), .steps(steps),
+        .beam_rise(beam_rise), .illegal(illegal), .counts(counts), .rev_counts(rev_counts),
+        .win_lo(win_lo), .win_hi(win_hi),
+        .capture_busy(capture_busy), .capture_hit(capture_hit),
+        .capture_reflection(capture_reflection),
+        .capture_clear(capture_clear), .capture_accept(capture_accept),
+        .frame_start(frame_start), .frame_done(frame_done), .flags(cap_flags),
+        .start_count(start_count), .laser_en(laser_en), .active(active)
+    );
+
+    // ------------------------------------------------------------ photodiode captures
+    wire             active_step = steps[active];
+    wire [W-1:0]     active_count = counts[active*W +: W];
+    reg [TIME_W-1:0] since_step_reg = {TIME_W{1'b0}};
+    always @(posedge clk) begin
+        if (active_step) since_step_reg <= {{(TIME_W-1){1'b0}}, 1'b1};
+        else if (since_step_reg != {TIME_W{1'b1}}) since_step_reg <= since_step_reg + 1'b1;
+    end
+
+    wire [PHOTOS-1:0]        pd_busy;
+    wire [PHOTOS-1:0]        pd_hit;
+    wire [PHOTOS*3-1:0]      pd_pulses;
+    wire [PHOTOS*W-1:0]      pd_rise_count;
+    wire [PHOTOS*W-1:0]      pd_fall_count;
+    wire [PHOTOS*TIME_W-1:0] pd_rise_dt;
+    wire [PHOTOS*TIME_W-1:0] pd_rise_span;
+    wire [PHOTOS*TIME_W-1:0] pd_fall_dt;
+    wire [PHOTOS*TIME_W-1:0] pd_fall_span;
+    wire [PHOTOS-1:0]        pd_reflection;
+
+    generate
+        for (g = 0; g < PHOTOS; g = g + 1) begin : photodiode
+            photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W)) cap (
+                .clk(clk), .rst(rst), .clear(capture_clear), .accept(capture_accept),
+                .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
+                .step(active_step), .since_step(since_step_reg),
+                .busy(pd_busy[g]), .hit(pd_hit[g]), .pulses(pd_pulses[3*g +: 3]),
+                .rise_count(pd_rise_count[g*W +: W]), .fall_count(pd_fall_count[g*W +: W]),
+                .rise_dt(pd_rise_dt[g*TIME_W +: TIME_W]),
+                .rise_span(pd_rise_span[g*TIME_W +: TIME_W]),
+                .fall_dt(pd_fall_dt[g*TIME_W +: TIME_W]),
+                .fall_span(pd_fall_span[g*TIME_W +: TIME_W])
+            );
+            assign pd_reflection[g] = pd_pulses[3*g +: 3] > 3'd1;
+        end
+    endgenerate
+
+    assign capture_busy = |pd_busy;
+    assign capture_hit = |pd_hit;
+    assign capture_reflection = |pd_reflection;
+
+    // ------------------------------------------------------------ status bookkeeping
+    localparam integer STATUS_W = $clog2(STATUS_PERIOD_US + 1);
+    reg [STATUS_W-1:0] status_timer_reg = {STATUS_W{1'b0}};
+    reg                status_due_reg = 1'b1;       // one STATUS right after reset
+    reg [LASERS-1:0]   stalled_seen_reg = {LASERS{1'b0}};
+    reg [LASERS-1:0]   illegal_sticky_reg = {LASERS{1'b0}};
+    reg                dropped_sticky_reg = 1'b0;
+    reg                cmd_err_sticky_reg = 1'b0;
+    reg [7:0]          cmds_ok_reg = 8'd0;
+    reg [7:0]          cmd_errors_reg = 8'd0;
+    reg [7:0]          dropped_reg = 8'd0;
+    reg [15:0]         status_faults_reg = 16'd0;   // snapshot for the frame being written
+
+    // ------------------------------------------------------------ frame writer
+    localparam [1:0] F_IDLE = 2'd0, F_CAPTURE = 2'd1, F_STATUS = 2'd2;
+    reg [1:0] fstate_reg = F_IDLE;
+    reg [6:0] fidx_reg = 7'd0;
+    reg       done_reg = 1'b0;
+    reg       cap_pending_reg = 1'b0;
+    wire      queue_full;
+
+    assign frame_done = done_reg;
+
+    function [31:0] widen(input [W-1:0] v);
+        begin
+            widen = 32'd0;
+            widen[W-1:0] = v;
+        end
+    endfunction
+
+    reg [CAP_BYTES*8-1:0] cap_body;
+    reg [STAT_BYTES*8-1:0] stat_body;
+    integer p;
+    always @* begin
+        cap_body = {(CAP_BYTES*8){1'b0}};
+        cap_body[AI-1:0] = active;
+        cap_body[15:8] = cap_flags;
+        cap_body[16 +: 32] = widen(rev_counts[active*W +: W]);
+        cap_body[48 +: 32] = widen(start_count);
+        for (p = 0; p < PHOTOS && p < 4; p = p + 1) begin
+            cap_body[80 + 32*p +: 32] = widen(pd_rise_count[p*W +: W]);
+            cap_body[208 + 32*p +: 32] = widen(pd_fall_count[p*W +: W]);
+            cap_body[336 + 16*p +: 16] = pd_rise_dt[p*TIME_W +: TIME_W];
+            cap_body[400 + 16*p +: 16] = pd_rise_span[p*TIME_W +: TIME_W];
+            cap_body[464 + 16*p +: 16] = pd_fall_dt[p*TIME_W +: TIME_W];
+            cap_body[528 + 16*p +: 16] = pd_fall_span[p*TIME_W +: TIME_W];
+            cap_body[592 + 8*p +: 8] = {5'd0, pd_pulses[3*p +: 3]};
+        end
+    end
+
+    always @* begin
+        stat_body = {(STAT_BYTES*8){1'b0}};
+        stat_body[7:0] = mode;
+        stat_body[8 +: 16] = status_faults_reg;
+        stat_body[24 +: LASERS] = laser_mask;
+        for (p = 0; p < LASERS && p < 3; p = p + 1)
+            stat_body[32 + 32*p +: 32] = widen(rev_counts[p*W +: W]);
+        stat_body[128 +: 32] = CLK_HZ;
+        stat_body[160 +: 32] = CCPU_SCHEMA_HASH;
+        stat_body[192 +: 8] = cmds_ok_reg;
+        stat_body[200 +: 8] = cmd_errors_reg;
+        stat_body[208 +: 8] = dropped_reg;
+        stat_body[216 +: 8] = last_seq;
+    end
+
+    wire [6:0] flen = (fstate_reg == F_CAPTURE) ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
+    wire [7:0] fbyte = (fidx_reg == 7'd0)
+                       ? ((fstate_reg == F_CAPTURE) ? CCPU_CAPTURE_TYPE : CCPU_STATUS_TYPE)
+                       : ((fstate_reg == F_CAPTURE) ? cap_body[8*(fidx_reg - 7'd1) +: 8]
+                                                    : stat_body[8*(fidx_reg - 7'd1) +: 8]);
+    wire       fwriting = (fstate_reg != F_IDLE);
+    wire       flast = fwriting && (fidx_reg == flen);
+
+    always @(posedge clk) begin
+        done_reg <= 1'b0;
+        if (rst) begin
+            fstate_reg <= F_IDLE;
+            cap_pending_reg <= 1'b0;
+            status_due_reg <= 1'b1;
+            status_timer_reg <= {STATUS_W{1'b0}};
+            stalled_seen_reg <= {LASERS{1'b0}};
+            illegal_sticky_reg <= {LASERS{1'b0}};
+            dropped_sticky_reg <= 1'b0;
+            cmd_err_sticky_reg <= 1'b0;
+            cmds_ok_reg <= 8'd0;
+            cmd_errors_reg <= 8'd0;
+            dropped_reg <= 8'd0;
+        end else begin
+            if (frame_start) cap_pending_reg <= 1'b1;
+            illegal_sticky_reg <= illegal_sticky_reg | illegal;
+            if (cmd_ok) cmds_ok_reg <= cmds_ok_reg + 8'd1;
+            if (cmd_error) begin
+                cmd_errors_reg <= cmd_errors_reg + 8'd1;
+                cmd_err_sticky_reg <= 1'b1;
+            end
+            stalled_seen_reg <= stalled;
+            if (tick_us_reg) begin
+                if (status_timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1) begin
+                    status_timer_reg <= {STATUS_W{1'b0}};
+                    status_due_reg <= 1'b1;
+                end else begin
+                    status_timer_reg <= status_timer_reg + 1'b1;
+                end
+            end
+            if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
+
+            case (fstate_reg)
+                F_IDLE: begin
+                    fidx_reg <= 7'd0;
+                    if (cap_pending_reg || frame_start) begin
+                        cap_pending_reg <= 1'b0;
+                        if (queue_full) begin
+                            dropped_reg <= dropped_reg + 8'd1;
+                            dropped_sticky_reg <= 1'b1;
+                            done_reg <= 1'b1;
+                        end else begin
+                            fstate_reg <= F_CAPTURE;
+                        end
+                    end else if (status_due_reg && !queue_full) begin
+                        status_due_reg <= 1'b0;
+                        status_faults_reg <= 16'd0;
+                        status_faults_reg[LASERS-1:0] <= stalled;
+                        status_faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
+                        status_faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
+                        status_faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
+                        illegal_sticky_reg <= {LASERS{1'b0}};
+                        dropped_sticky_reg <= 1'b0;
+                        cmd_err_sticky_reg <= 1'b0;
+                        fstate_reg <= F_STATUS;
+                    end
+                end
+                default: begin
+                    fidx_reg <= fidx_reg + 7'd1;
+                    if (flast) begin
+                        done_reg <= (fstate_reg == F_CAPTURE);
+                        fstate_reg <= F_IDLE;
+                    end
+                end
+            endcase
+        end
+    end
+
+    // ------------------------------------------------------------ frames out
+    wire [7:0] q_data;
+    wire       q_valid;
+    wire       q_last;
+    wire       q_ready;
+    wire [7:0] s_data;
+    wire       s_valid;
+    wire       s_ready;
+
+    frame_queue #(.SLOTS(4)) queue (
+        .clk(clk), .rst(rst),
+        .wr_addr(fidx_reg), .wr_data(fbyte), .wr_en(fwriting), .wr_commit(flast),
+        .wr_len(flen + 7'd1), .full(queue_full),
+        .out_data(q_data), .out_valid(q_valid), .out_last(q_last), .out_ready(q_ready)
+    );
+
+    slip_tx framer (
+        .clk(clk), .rst(rst),
+        .in_data(q_data), .in_valid(q_valid), .in_last(q_last), .in_ready(q_ready),
+        .out_data(s_data), .out_valid(s_valid), .out_ready(s_ready)
+    );
+
+    uart_tx #(.CLK_HZ(CLK_HZ), .BAUD(BAUD)) tx (
+        .clk(clk), .rst(rst), .in_data(s_data), .in_valid(s_valid), .in_ready(s_ready),
+        .txd(txd),
+        /* verilator lint_off PINCONNECTEMPTY */
+        .busy()
+        /* verilator lint_on PINCONNECTEMPTY */
+    );
+
+endmodule
+
+`default_nettype wire

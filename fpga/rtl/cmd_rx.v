@@ -1,0 +1,172 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// Command receiver: SLIP frames from uart_rx bytes, CRC-16/CCITT-FALSE checked over
+// payload || crc, then decoded into the configuration registers the CCPU runs from. A frame that
+// fails (CRC, stuffing, length, unknown type, value out of range) changes nothing and pulses
+// cmd_error; an accepted one pulses cmd_ok with its sequence number.
+module cmd_rx #(
+    parameter integer LASERS = 3,
+    parameter integer COUNTER_WIDTH = 32,
+    parameter integer AGE_W = 24,
+    parameter [7:0]   DEFAULT_MODE = 8'd1,
+    parameter [7:0]   DEFAULT_GLITCH = 8'd4,
+    parameter integer DEFAULT_TIMEOUT_US = 250_000
+) (
+    input  wire                            clk,
+    input  wire                            rst,
+    input  wire [7:0]                      rx_data,
+    input  wire                            rx_valid,
+
+    output wire [7:0]                      mode,
+    output wire [LASERS-1:0]               laser_mask,
+    output wire [7:0]                      glitch_width,
+    output wire [AGE_W-1:0]                timeout_us,
+    output wire [LASERS*COUNTER_WIDTH-1:0] win_lo,
+    output wire [LASERS*COUNTER_WIDTH-1:0] win_hi,
+    output wire                            status_request,  // strobe: STATUS asked for
+    output wire                            cmd_ok,          // strobe: a command was applied
+    output wire                            cmd_error,       // strobe: a frame was refused
+    output wire [7:0]                      last_seq
+);
+
+    /* verilator lint_off UNUSEDPARAM */
+    `include "ccpu_protocol.vh"
+    /* verilator lint_on UNUSEDPARAM */
+
+    localparam integer MAX_BYTES = 16;  // longest command: 2 + 9 + 2 bytes
+    localparam integer W = COUNTER_WIDTH;
+
+    reg [7:0]  buf_mem [0:MAX_BYTES-1];
+    reg [4:0]  n_reg = 5'd0;          // payload + crc bytes so far
+    reg        esc_reg = 1'b0;
+    reg        bad_reg = 1'b0;        // overflow or bad stuffing in this frame
+    reg [15:0] crc_reg = FRAME_CRC_INIT;
+
+    reg [7:0]              mode_reg = DEFAULT_MODE;
+    reg [LASERS-1:0]       mask_reg = {LASERS{1'b1}};
+    reg [7:0]              glitch_reg = DEFAULT_GLITCH;
+    reg [AGE_W-1:0]        timeout_reg = DEFAULT_TIMEOUT_US[AGE_W-1:0];
+    reg [LASERS*W-1:0]     lo_reg = {(LASERS*W){1'b0}};
+    reg [LASERS*W-1:0]     hi_reg = {(LASERS*W){1'b0}};
+    reg                    status_req_reg = 1'b0;
+    reg                    ok_reg = 1'b0;
+    reg                    err_reg = 1'b0;
+    reg [7:0]              seq_reg = 8'd0;
+
+    assign mode = mode_reg;
+    assign laser_mask = mask_reg;
+    assign glitch_width = glitch_reg;
+    assign timeout_us = timeout_reg;
+    assign win_lo = lo_reg;
+    assign win_hi = hi_reg;
+    assign status_request = status_req_reg;
+    assign cmd_ok = ok_reg;
+    assign cmd_error = err_reg;
+    assign last_seq = seq_reg;
+
+    function [15:0] crc_byte(input [15:0] crc, input [7:0] data);
+        integer i;
+        reg [15:0] c;
+        begin
+            c = crc ^ {data, 8'h00};
+            for (i = 0; i < 8; i = i + 1)
+                c = c[15] ? ({c[14:0], 1'b0} ^ FRAME_CRC_POLY) : {c[14:0], 1'b0};
+            crc_byte = c;
+        end
+    endfunction
+
+    wire is_end = rx_data == SLIP_END;
+    wire is_esc = rx_data == SLIP_ESC;
+    wire [7:0] unstuffed = (rx_data == SLIP_ESC_END) ? SLIP_END : SLIP_ESC;
+    wire bad_escape = esc_reg && (is_end || (rx_data != SLIP_ESC_END && rx_data != SLIP_ESC_ESC));
+    wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
+
+    // decoded fields of the frame in the buffer
+    wire [7:0]  f_type = buf_mem[0];
+    wire [7:0]  f_seq = buf_mem[1];
+    wire [31:0] body_len = {27'd0, n_reg} - 32'd4;
+    wire [7:0]  b0 = buf_mem[2];
+    wire [7:0]  b1 = buf_mem[3];
+    wire [31:0] b1_4 = {buf_mem[6], buf_mem[5], buf_mem[4], buf_mem[3]};
+    wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
+    wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
+    wire frame_good = !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
+
+    wire is_status = f_type == CCPU_CMD_STATUS_TYPE && body_len == CCPU_CMD_STATUS_LEN;
+    wire is_mode = f_type == CCPU_CMD_SET_MODE_TYPE && body_len == CCPU_CMD_SET_MODE_LEN
+                   && b0 <= CCPU_MODE_TRACKING;
+    wire is_window = f_type == CCPU_CMD_SET_WINDOW_TYPE && body_len == CCPU_CMD_SET_WINDOW_LEN
+                     && {24'd0, b0} < LASERS;
+    wire is_config = f_type == CCPU_CMD_SET_CONFIG_TYPE && body_len == CCPU_CMD_SET_CONFIG_LEN;
+
+    integer l;
+
+    always @(posedge clk) begin
+        status_req_reg <= 1'b0;
+        ok_reg <= 1'b0;
+        err_reg <= 1'b0;
+        if (rst) begin
+            n_reg <= 5'd0;
+            esc_reg <= 1'b0;
+            bad_reg <= 1'b0;
+            crc_reg <= FRAME_CRC_INIT;
+            mode_reg <= DEFAULT_MODE;
+            mask_reg <= {LASERS{1'b1}};
+            glitch_reg <= DEFAULT_GLITCH;
+            timeout_reg <= DEFAULT_TIMEOUT_US[AGE_W-1:0];
+        end else if (rx_valid) begin
+            if (is_end && !esc_reg) begin
+                // the frame is complete: apply it or refuse it; an empty frame is idle line
+                if (n_reg != 0 || bad_reg) begin
+                    if (frame_good && (is_status || is_mode || is_window || is_config)) begin
+                        ok_reg <= 1'b1;
+                        seq_reg <= f_seq;
+                        status_req_reg <= is_status;
+                        if (is_mode) mode_reg <= b0;
+                        if (is_config) begin
+                            mask_reg <= b0[LASERS-1:0];
+                            glitch_reg <= b1;
+                            timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
+                                           ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+                        end
+                        if (is_window) begin
+                            for (l = 0; l < LASERS; l = l + 1) begin
+                                if (b0 == l[7:0]) begin
+                                    lo_reg[l*W +: W] <= b1_4[W-1:0];
+                                    hi_reg[l*W +: W] <= b5_8[W-1:0];
+                                end
+                            end
+                        end
+                    end else begin
+                        err_reg <= 1'b1;
+                    end
+                end
+                n_reg <= 5'd0;
+                bad_reg <= 1'b0;
+                crc_reg <= FRAME_CRC_INIT;
+            end else if (is_esc && !esc_reg) begin
+                esc_reg <= 1'b1;
+            end else begin
+                esc_reg <= 1'b0;
+                if (bad_escape || n_reg == MAX_BYTES[4:0]) begin
+                    bad_reg <= 1'b1;
+                end else begin
+                    buf_mem[n_reg[3:0]] <= byte_in;
+                    n_reg <= n_reg + 5'd1;
+                    crc_reg <= crc_byte(crc_reg, byte_in);
+                end
+                if (bad_escape && is_end) begin
+                    // ESC then END: refuse the frame and start afresh
+                    err_reg <= 1'b1;
+                    n_reg <= 5'd0;
+                    bad_reg <= 1'b0;
+                    crc_reg <= FRAME_CRC_INIT;
+                end
+            end
+        end
+    end
+
+endmodule
+
+`default_nettype wire

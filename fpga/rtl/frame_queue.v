@@ -1,0 +1,118 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// A queue of whole frames in one block RAM: SLOTS slots of SLOT_BYTES (128) bytes. The writer fills
+// the current slot (type at address 0, body after it) and commits it with its length; the
+// reader streams committed frames out as payload bytes, inserting the frame sequence number
+// after the type. A frame is written in a few dozen clocks, so the sequencer never waits for
+// the UART; when every slot is full the writer is told so and drops the frame.
+module frame_queue #(
+    parameter integer SLOTS = 4
+) (
+    input  wire       clk,
+    input  wire       rst,
+
+    // writer: bytes into the current slot, then commit
+    input  wire [6:0] wr_addr,
+    input  wire [7:0] wr_data,
+    input  wire       wr_en,
+    input  wire       wr_commit,
+    input  wire [6:0] wr_len,       // bytes in the slot: type + body
+    output wire       full,
+
+    // reader: payload bytes (type, seq, body) for slip_tx
+    output wire [7:0] out_data,
+    output wire       out_valid,
+    output wire       out_last,
+    input  wire       out_ready
+);
+
+    localparam integer SLOT_BYTES = 128;  // wr_addr is 7 bits
+    localparam integer SLOT_W = $clog2(SLOTS);
+    localparam integer ADDR_W = SLOT_W + 7;
+    localparam [1:0] R_IDLE = 2'd0, R_FETCH = 2'd1, R_LOAD = 2'd2, R_SEND = 2'd3;
+
+    reg [7:0]        mem [0:SLOTS*SLOT_BYTES-1];
+    reg [7:0]        mem_q = 8'd0;
+    reg [ADDR_W-1:0] rd_addr_reg = {ADDR_W{1'b0}};
+    reg [6:0]        len_mem [0:SLOTS-1];
+
+    reg [SLOT_W:0]   wr_ptr_reg = {(SLOT_W+1){1'b0}};
+    reg [SLOT_W:0]   rd_ptr_reg = {(SLOT_W+1){1'b0}};
+    reg [1:0]        rstate_reg = R_IDLE;
+    reg [7:0]        idx_reg = 8'd0;        // payload byte being sent (seq is byte 1)
+    reg [7:0]        seq_reg = 8'd0;
+    reg [7:0]        out_data_reg = 8'd0;
+    reg              out_valid_reg = 1'b0;
+    reg              out_last_reg = 1'b0;
+
+    wire [SLOT_W:0] used = wr_ptr_reg - rd_ptr_reg;
+    wire [SLOT_W-1:0] wr_slot = wr_ptr_reg[SLOT_W-1:0];
+    wire [SLOT_W-1:0] rd_slot = rd_ptr_reg[SLOT_W-1:0];
+    wire [6:0] rd_len = len_mem[rd_slot];
+    wire [7:0] idx_next = idx_reg + 8'd1;
+    // byte k of the payload is slot byte k-1 for k >= 2 (seq is inserted at 1)
+    wire [6:0] slot_addr_next = (idx_next == 8'd1) ? 7'd0 : idx_next[6:0] - 7'd1;
+
+    assign full = (used == SLOTS[SLOT_W:0]);
+    assign out_data = out_data_reg;
+    assign out_valid = out_valid_reg;
+    assign out_last = out_last_reg;
+
+    always @(posedge clk) begin
+        if (wr_en && !full) mem[{wr_slot, wr_addr}] <= wr_data;
+        mem_q <= mem[rd_addr_reg];
+    end
+
+    always @(posedge clk) begin
+        if (wr_commit && !full) len_mem[wr_slot] <= wr_len;
+    end
+
+    always @(posedge clk) begin
+        if (rst) begin
+            wr_ptr_reg <= {(SLOT_W+1){1'b0}};
+        end else if (wr_commit && !full) begin
+            wr_ptr_reg <= wr_ptr_reg + 1'b1;
+        end
+    end
+
+    always @(posedge clk) begin
+        if (rst) begin
+            rd_ptr_reg <= {(SLOT_W+1){1'b0}};
+            rstate_reg <= R_IDLE;
+            out_valid_reg <= 1'b0;
+            seq_reg <= 8'd0;
+        end else begin
+            case (rstate_reg)
+                R_IDLE: if (used != 0) begin
+                    idx_reg <= 8'd0;
+                    rd_addr_reg <= {rd_slot, 7'd0};
+                    rstate_reg <= R_FETCH;
+                end
+                R_FETCH: rstate_reg <= R_LOAD;
+                R_LOAD: begin
+                    out_data_reg <= (idx_reg == 8'd1) ? seq_reg : mem_q;
+                    out_last_reg <= (idx_reg == {1'b0, rd_len});
+                    out_valid_reg <= 1'b1;
+                    rstate_reg <= R_SEND;
+                end
+                R_SEND: if (out_ready) begin
+                    out_valid_reg <= 1'b0;
+                    if (out_last_reg) begin
+                        rd_ptr_reg <= rd_ptr_reg + 1'b1;
+                        seq_reg <= seq_reg + 8'd1;
+                        rstate_reg <= R_IDLE;
+                    end else begin
+                        idx_reg <= idx_next;
+                        rd_addr_reg <= {rd_slot, slot_addr_next};
+                        rstate_reg <= R_FETCH;
+                    end
+                end
+                default: rstate_reg <= R_IDLE;
+            endcase
+        end
+    end
+
+endmodule
+
+`default_nettype wire

@@ -1,0 +1,54 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// Bench wrapper for photo_capture: a free-running step generator stands in for the active
+// motor (a step every STEP_CLKS clocks, count incrementing), clock generated here.
+module tb_photo_capture #(
+    parameter integer CLK_HZ = 48_000_000,
+    parameter integer STEP_CLKS = 10
+) (
+    input  wire        rst,
+    input  wire        clear,
+    input  wire        accept,
+    input  wire        pd,
+    output reg  [31:0] count,
+    output reg  [15:0] since_step,
+    output wire        busy,
+    output wire        hit,
+    output wire [2:0]  pulses,
+    output wire [31:0] rise_count,
+    output wire [31:0] fall_count,
+    output wire [15:0] rise_dt,
+    output wire [15:0] rise_span,
+    output wire [15:0] fall_dt,
+    output wire [15:0] fall_span,
+    output reg         clk
+);
+    localparam real HALF_PERIOD_NS = 500_000_000.0 / CLK_HZ;
+    initial clk = 1'b0;
+    always #(HALF_PERIOD_NS) clk = ~clk;
+
+    reg [15:0] phase = 16'd0;
+    reg        pd_reg = 1'b0;
+    wire       step = (phase == STEP_CLKS - 1);
+    initial begin
+        count = 32'd0;
+        since_step = 16'd1;  // as if a step had just happened before cycle 0
+    end
+    always @(posedge clk) begin
+        pd_reg <= pd;
+        phase <= step ? 16'd0 : phase + 16'd1;
+        if (step) count <= count + 32'd1;
+        since_step <= step ? 16'd1 : since_step + 16'd1;
+    end
+
+    photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) dut (
+        .clk(clk), .rst(rst), .clear(clear), .accept(accept),
+        .pd_rise(pd & ~pd_reg), .pd_fall(~pd & pd_reg), .count(count), .step(step),
+        .since_step(since_step), .busy(busy), .hit(hit), .pulses(pulses),
+        .rise_count(rise_count), .fall_count(fall_count), .rise_dt(rise_dt),
+        .rise_span(rise_span), .fall_dt(fall_dt), .fall_span(fall_span)
+    );
+endmodule
+
+`default_nettype wire

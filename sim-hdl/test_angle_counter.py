@@ -1,0 +1,89 @@
+"""angle_counter: zero at the beam-break, latch the last full revolution, stall timeout."""
+
+from __future__ import annotations
+
+import cocotb
+import pytest
+from bench_util import reset
+from cocotb.triggers import ClockCycles, FallingEdge
+from hdl_runner import run_bench
+
+
+class TB:
+    def __init__(self, dut):
+        self.dut = dut
+        for name in ("step", "beam_rise", "tick_us"):
+            getattr(dut, name).value = 0
+        dut.up.value = 1
+        dut.timeout_us.value = 50
+
+    async def pulse(self, name: str, **also):
+        await FallingEdge(self.dut.clk)
+        getattr(self.dut, name).value = 1
+        for other, v in also.items():
+            getattr(self.dut, other).value = v
+        await FallingEdge(self.dut.clk)
+        getattr(self.dut, name).value = 0
+        for other in also:
+            getattr(self.dut, other).value = 0
+
+    async def steps(self, n: int, up: int = 1):
+        self.dut.up.value = up
+        for _ in range(n):
+            await self.pulse("step")
+
+
+@cocotb.test()
+async def revolution_count_is_latched_between_beam_breaks(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.steps(37)  # before the first beam-break: not a full revolution
+    assert int(dut.zeroed.value) == 0
+    await tb.pulse("beam_rise")
+    assert int(dut.count.value) == 0 and int(dut.zeroed.value) == 1
+    assert int(dut.rev_valid.value) == 0
+    await tb.steps(250)
+    assert int(dut.count.value) == 250
+    await tb.pulse("beam_rise")
+    assert int(dut.rev_valid.value) == 1 and int(dut.rev_count.value) == 250
+    await tb.steps(248)
+    await tb.pulse("beam_rise", step=1)  # a step in the beam-break's clock counts after it
+    assert int(dut.rev_count.value) == 248
+    assert int(dut.count.value) == 1
+
+
+@cocotb.test()
+async def counts_down_and_wraps(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.pulse("beam_rise")
+    await tb.steps(3, up=0)
+    width = int(dut.COUNTER_WIDTH.value)
+    assert int(dut.count.value) == (1 << width) - 3
+
+
+@cocotb.test()
+async def no_beam_break_within_the_timeout_is_a_stall(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.pulse("beam_rise")
+    for _ in range(49):
+        await tb.pulse("tick_us")
+    assert int(dut.stalled.value) == 0
+    await tb.pulse("tick_us")
+    assert int(dut.stalled.value) == 1
+    await tb.pulse("beam_rise")
+    await ClockCycles(dut.clk, 1)
+    assert int(dut.stalled.value) == 0
+
+
+@pytest.mark.hdl
+@pytest.mark.parametrize("width", [32, 16])
+def test_angle_counter(width):
+    run_bench(
+        "tb_angle_counter",
+        ["angle_counter.v"],
+        "test_angle_counter",
+        {"COUNTER_WIDTH": width},
+        seed=9,
+    )

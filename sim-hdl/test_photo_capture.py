@@ -1,0 +1,144 @@
+"""photo_capture: counts plus clock timing interpolate the pulse edges exactly; the widest of
+several pulses is kept and counted as a reflection; nothing outside the window is taken."""
+
+from __future__ import annotations
+
+import random
+
+import cocotb
+import pytest
+from bench_util import reset
+from cocotb.triggers import ClockCycles, FallingEdge, ReadOnly
+from hdl_runner import run_bench
+
+
+class TB:
+    def __init__(self, dut):
+        self.dut = dut
+        self.step_clks = int(dut.STEP_CLKS.value)
+        dut.clear.value = 0
+        dut.accept.value = 1
+        dut.pd.value = 0
+
+    async def clear(self):
+        await FallingEdge(self.dut.clk)
+        self.dut.clear.value = 1
+        await FallingEdge(self.dut.clk)
+        self.dut.clear.value = 0
+
+    async def pulse(self, width: int):
+        await FallingEdge(self.dut.clk)
+        self.dut.pd.value = 1
+        await ClockCycles(self.dut.clk, width)
+        await FallingEdge(self.dut.clk)
+        self.dut.pd.value = 0
+
+    async def wait_idle(self):
+        for _ in range(10 * self.step_clks):
+            await FallingEdge(self.dut.clk)
+            if not int(self.dut.busy.value):
+                return
+        raise AssertionError("capture stayed busy")
+
+    def edges(self) -> tuple[float, float]:
+        """Interpolated rise and fall positions in counts."""
+        d = self.dut
+        rise = int(d.rise_count.value) + int(d.rise_dt.value) / int(d.rise_span.value)
+        fall = int(d.fall_count.value) + int(d.fall_dt.value) / int(d.fall_span.value)
+        return rise, fall
+
+
+@cocotb.test()
+async def interpolated_width_is_exact(dut):
+    tb = TB(dut)
+    await reset(dut)
+    rng = random.Random(21)
+    for _ in range(25):
+        await tb.clear()
+        await ClockCycles(dut.clk, rng.randrange(1, 40))
+        width = rng.randrange(1, 200)
+        await tb.pulse(width)
+        await tb.wait_idle()
+        await ReadOnly()
+        assert int(dut.hit.value) == 1 and int(dut.pulses.value) == 1
+        spans = (
+            int(dut.rise_span.value),
+            int(dut.fall_span.value),
+            int(dut.rise_dt.value),
+            int(dut.fall_dt.value),
+            width,
+        )
+        assert spans[:2] == (tb.step_clks, tb.step_clks), spans
+        assert 1 <= int(dut.rise_dt.value) <= tb.step_clks
+        rise, fall = tb.edges()
+        assert abs((fall - rise) - width / tb.step_clks) < 1e-9, (width, rise, fall)
+
+
+@cocotb.test()
+async def interpolated_position_tracks_time(dut):
+    tb = TB(dut)
+    await reset(dut)
+    positions = []
+    for gap in (1, 3, 7, 11):
+        await tb.clear()
+        await FallingEdge(dut.clk)
+        while int(dut.since_step.value) != 1:  # align to a step, then wait `gap` clocks
+            await FallingEdge(dut.clk)
+        await ClockCycles(dut.clk, gap)
+        await tb.pulse(25)
+        await tb.wait_idle()
+        await ReadOnly()
+        rise, _ = tb.edges()
+        positions.append(rise % 1.0)
+        await ClockCycles(dut.clk, 1)
+    fractions = [round(p * tb.step_clks) % tb.step_clks for p in positions]
+    assert fractions == [(fractions[0] + g - 1) % tb.step_clks for g in (1, 3, 7, 11)], fractions
+
+
+@cocotb.test()
+async def widest_of_several_pulses_is_kept(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.clear()
+    await tb.pulse(40)
+    await ClockCycles(dut.clk, 30)
+    await tb.pulse(120)  # the real beam
+    await ClockCycles(dut.clk, 30)
+    await tb.pulse(60)
+    await tb.wait_idle()
+    await ReadOnly()
+    assert int(dut.pulses.value) == 3
+    rise, fall = tb.edges()
+    assert abs((fall - rise) - 120 / tb.step_clks) < 1e-9
+
+
+@cocotb.test()
+async def pulses_outside_the_window_are_ignored(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.clear()
+    dut.accept.value = 0
+    await tb.pulse(30)  # window closed: not taken
+    await ClockCycles(dut.clk, 5)
+    assert int(dut.hit.value) == 0 and int(dut.busy.value) == 0
+    await FallingEdge(dut.clk)
+    dut.pd.value = 1  # a pulse already high when the window opens
+    await ClockCycles(dut.clk, 3)
+    dut.accept.value = 1
+    await ClockCycles(dut.clk, 20)
+    await FallingEdge(dut.clk)
+    dut.pd.value = 0  # its fall alone is not a pulse
+    await ClockCycles(dut.clk, 30)
+    assert int(dut.hit.value) == 0 and int(dut.pulses.value) == 0
+
+
+@pytest.mark.hdl
+@pytest.mark.parametrize("step_clks", [10, 37])
+def test_photo_capture(step_clks):
+    run_bench(
+        "tb_photo_capture",
+        ["photo_capture.v"],
+        "test_photo_capture",
+        {"STEP_CLKS": step_clks},
+        seed=13,
+    )
