@@ -84,3 +84,26 @@ def test_syntax_error_and_missing_table_and_unknown_key():
 def test_unreadable_file_is_a_setup_error(tmp_path):
     with pytest.raises(SetupError, match="cannot read setup"):
         load_setup(tmp_path / "missing.toml")
+
+
+def test_cli_setup_init_then_check(tmp_path):
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "theodolite.cli", "laser", "setup", *args],
+            capture_output=True,
+            text=True,
+        )
+
+    path = tmp_path / "lab.toml"
+    assert run(str(path), "--init", "--baseline", "512").returncode == 0
+    assert load_setup(path).baseline_mm == 512.0
+    again = run(str(path), "--init")
+    assert again.returncode == 1 and "exists" in again.stderr
+    shown = run(str(path))
+    assert shown.returncode == 0 and parse_setup(shown.stdout) == load_setup(path)
+    path.write_text(path.read_text().replace("direction = 1", "direction = 0", 1))
+    bad = run(str(path))
+    assert bad.returncode == 1 and "line" in bad.stderr and "Traceback" not in bad.stderr

@@ -157,6 +157,7 @@ def register(subparsers) -> None:
     p.set_defaults(handler=cmd_error)
     register_calibrate(subparsers)
     register_plan(subparsers)
+    register_setup(subparsers)
 
 
 def cmd_calibrate_geometry(args) -> int:
@@ -296,3 +297,39 @@ def register_plan(subparsers) -> None:
     p.add_argument("--greedy", action="store_true", help="skip the exact solver")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_plan)
+
+
+def cmd_setup(args) -> int:
+    from pathlib import Path
+
+    from theodolite.laser.setup import Setup, dump_setup, load_setup, save_setup
+
+    if args.init:
+        if Path(args.file).exists():
+            raise TheodoliteError(f"{args.file} exists: choose another name or edit it")
+        setup = Setup()
+        if args.baseline is not None:
+            if not args.baseline > 0:
+                raise TheodoliteError("--baseline must be a positive length in mm")
+            setup = setup.with_changes(baseline_mm=args.baseline)
+        save_setup(setup, args.file)
+        print(f"wrote {args.file}; measure the baseline, then run calibrate-geometry")
+        return 0
+    print(dump_setup(load_setup(args.file)), end="")
+    return 0
+
+
+def register_setup(subparsers) -> None:
+    p = subparsers.add_parser(
+        "setup",
+        help="write a default setup file, or check one and print it",
+        description=(
+            "With --init, write a setup TOML with defaults (baseline, per-laser zero offset "
+            "and direction, counts per revolution, receiver geometry, tool offset, workspace, "
+            "angle noise). Without, validate FILE (errors name the line) and print it."
+        ),
+    )
+    p.add_argument("file", help="setup TOML")
+    p.add_argument("--init", action="store_true", help="write a new file with defaults")
+    p.add_argument("--baseline", type=float, metavar="MM", help="baseline for --init")
+    p.set_defaults(handler=cmd_setup)

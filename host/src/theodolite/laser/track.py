@@ -16,9 +16,14 @@ import socket
 import threading
 import time
 from collections import deque
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from theodolite.errors import TheodoliteError
+from theodolite.laser.geometry import GeometryError
+from theodolite.laser.uncertainty import propagate
 
 LOG_FORMAT = "theodolite.laser-log/1"
 CLIENT_BACKLOG_LINES = 256  # per TCP client; older lines are dropped for a slow client
@@ -232,3 +237,98 @@ def read_log(path: Path | str):
                     yield float(record["t"]), bytes.fromhex(record["rx"])
 
     return header, chunks()
+
+
+LASER_NAMES = ("A", "C", "D")  # laser index in CCPU frames (protocol/ccpu.toml)
+
+
+@dataclass(frozen=True)
+class LaserAngle:
+    """One laser's result from one capture window, as the angle stage hands it on."""
+
+    laser: int  # 0, 1, 2 = A, C, D
+    phi_rad: float | None  # geometric angle; None when the capture gave no usable angle
+    problem: str | None = None  # why not: "no_hit", "stall", ... (None when phi_rad is set)
+
+
+class FixAssembler:
+    """Collects one angle per laser and turns each complete set into one NDJSON fix record.
+
+    A set completes when every laser has reported since the last fix; a failed capture makes
+    the fix's status name the laser and the problem, with position null, so a controller sees
+    the gap instead of a stale position. Degenerate geometry becomes status "degenerate".
+    """
+
+    def __init__(self, setup) -> None:
+        self.setup = setup
+        self.sigma_rad = np.deg2rad(setup.angle_noise_deg)
+        self.tool = np.asarray(setup.tool_offset_mm)
+        self._latest: dict[int, LaserAngle] = {}
+        self.seq = 0
+        self.counts = {"ok": 0, "failed": 0}
+
+    def add(self, t: float, angle: LaserAngle) -> dict | None:
+        self._latest[angle.laser] = angle
+        if len(self._latest) < len(LASER_NAMES):
+            return None
+        fix = self._fix(t)
+        self._latest.clear()
+        return fix
+
+    def _fix(self, t: float) -> dict:
+        record = {"t": t, "seq": self.seq, "position_mm": None, "std_mm": None}
+        self.seq += 1
+        bad = [a for a in self._latest.values() if a.phi_rad is None]
+        if bad:
+            record["status"] = ", ".join(
+                f"{a.problem or 'no angle'} {LASER_NAMES[a.laser]}" for a in bad
+            )
+        else:
+            phi = [self._latest[i].phi_rad for i in range(3)]
+            try:
+                u = propagate(*phi, self.setup.baseline_mm, self.sigma_rad)
+            except GeometryError as exc:
+                record["status"] = f"degenerate: {exc}"
+            else:
+                record["position_mm"] = [round(v, 4) for v in (u.position_mm + self.tool).tolist()]
+                record["std_mm"] = [round(v, 4) for v in u.std_mm.tolist()]
+                record["status"] = "ok"
+        self.counts["ok" if record["status"] == "ok" else "failed"] += 1
+        record["revs_per_fix"] = None
+        return record
+
+
+class Pipeline:
+    """Bytes in, fixes out: angle stage -> assembler -> stdout, log, TCP feed, live view."""
+
+    def __init__(
+        self, stage, assembler: FixAssembler, *, out=None, log=None, server=None, view_queue=None
+    ) -> None:
+        self.stage = stage
+        self.assembler = assembler
+        self.out = out
+        self.log = log
+        self.server = server
+        self.view_queue = view_queue
+        self.fixes = 0
+
+    def feed(self, t: float, data: bytes) -> None:
+        if self.log:
+            self.log.rx(t, data)
+        for angle in self.stage.feed(data):
+            fix = self.assembler.add(t, angle)
+            if fix is not None:
+                self._emit(fix)
+
+    def _emit(self, fix: dict) -> None:
+        line = json.dumps(fix, separators=(",", ":")) + "\n"
+        self.fixes += 1
+        if self.out is not None:
+            self.out.write(line)
+            self.out.flush()
+        if self.log:
+            self.log.fix(fix)
+        if self.server:
+            self.server.publish(line.encode())
+        if self.view_queue is not None:
+            self.view_queue.put_nowait(fix)
