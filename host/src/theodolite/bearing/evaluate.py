@@ -1,0 +1,122 @@
+"""Scoring weights on a dataset: J, RMS, per-angle mean errors, cell tables.
+
+Two engines compute the bearings: "kernel", the firmware's own fixed-point code through
+theodolite.bearing.kernel (what the robot will report), and "float", the float64 model of
+Eq. 3 that the optimisers use. `agreement_deg` measures how far apart they are.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from theodolite.bearing import model
+from theodolite.bearing.dataset import Dataset
+from theodolite.bearing.weights import Weights
+from theodolite.errors import TheodoliteError
+
+ENGINES = ("auto", "kernel", "float")
+PAPER_ANGLE_ORDER = (0.0, 15.0, 30.0, -15.0, -30.0)  # column order of Tables 4, 6 and 10
+
+
+def kernel_available() -> bool:
+    from theodolite.bearing import kernel
+
+    return kernel.LIBRARY.exists()
+
+
+def resolve_engine(engine: str) -> str:
+    if engine == "auto":
+        return "kernel" if kernel_available() else "float"
+    if engine == "kernel" and not kernel_available():
+        from theodolite.bearing import kernel
+
+        raise TheodoliteError(f"{kernel.LIBRARY} is missing: run make -C firmware-avr host-lib")
+    return engine
+
+
+def estimate(intensities, weights: Weights, engine: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+    """Bearings (M,) in degrees and valid (M,); an invalid sample is estimated as 0 deg."""
+    engine = resolve_engine(engine)
+    s = np.asarray(intensities)
+    if engine == "kernel":
+        from theodolite.bearing import kernel
+
+        return kernel.bearing_batch(s.astype(np.int64), weights)
+    if weights.window != "front":
+        raise TheodoliteError("the float model covers the front window only: use --engine kernel")
+    eta, lam = model.front_weights(weights.eta), model.front_weights(weights.lam)
+    return model.bearing_deg(s, eta, lam), s[:, list(model.FRONT)].sum(axis=1) > 0
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    engine: str
+    angle_deg: np.ndarray
+    distance_cm: np.ndarray
+    errors: np.ndarray  # e = true - estimate (Eq. 5), wrapped
+    valid: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def m(self) -> int:
+        return int(self.errors.size)
+
+    @property
+    def j(self) -> float:
+        return float(np.mean(self.errors**2))
+
+    @property
+    def rms(self) -> float:
+        return float(np.sqrt(self.j))
+
+    def mean_error_by_angle(self) -> dict[float, float]:
+        return {
+            float(a): float(self.errors[self.angle_deg == a].mean())
+            for a in np.unique(self.angle_deg)
+        }
+
+    def rms_by(self, key: str) -> dict[float, float]:
+        values = self.angle_deg if key == "angle" else self.distance_cm
+        return {
+            float(v): float(np.sqrt(np.mean(self.errors[values == v] ** 2)))
+            for v in np.unique(values)
+        }
+
+    def to_json(self) -> dict:
+        return {
+            "M": self.m,
+            "J_deg2": self.j,
+            "rms_deg": self.rms,
+            "mean_error_by_angle": {f"{a:g}": e for a, e in self.mean_error_by_angle().items()},
+            "max_abs_error_deg": float(np.max(np.abs(self.errors))),
+            "invalid": int(np.count_nonzero(~self.valid)),
+            "engine": self.engine,
+        }
+
+
+def evaluate(dataset: Dataset, weights: Weights | None = None, engine: str = "auto") -> Evaluation:
+    """Eq. 1 (weights None: eta = lambda = 1, front window) or the given weights."""
+    weights = weights or Weights.defaults()
+    engine = resolve_engine(engine)
+    est, valid = estimate(dataset.intensities, weights, engine)
+    errors = model.wrap_deg(dataset.angle_deg - est)
+    return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, valid)
+
+
+def agreement_deg(dataset: Dataset, weights: Weights) -> float:
+    """Largest |float model - firmware kernel| bearing difference over the valid samples.
+
+    The float model is given the weights the firmware stores (Q2.14), so the figure is the
+    kernel's arithmetic error alone.
+    """
+    from theodolite.bearing import kernel
+
+    stored = kernel.quantize(weights)
+    k_est, k_valid = estimate(dataset.intensities, stored, "kernel")
+    f_est, f_valid = estimate(dataset.intensities, stored, "float")
+    both = k_valid & f_valid
+    if not both.any():
+        return 0.0
+    return float(np.max(np.abs(model.wrap_deg(k_est[both] - f_est[both]))))

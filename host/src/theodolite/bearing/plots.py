@@ -1,0 +1,94 @@
+"""The paper's figures as PNG (matplotlib, Agg backend).
+
+error_vs_distance: Figs. 7, 12, 17; error_spread: Figs. 8, 13, 18; fitness_history:
+Figs. 10, 15; weight_distributions: Figs. 9, 14.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from theodolite.bearing.evaluate import Evaluation  # noqa: E402
+from theodolite.fileio import atomic_write_bytes  # noqa: E402
+
+DPI = 110
+
+
+def _save(fig, path: Path) -> Path:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def error_vs_distance(ev: Evaluation, title: str, path: Path) -> Path:
+    """Bearing error e against distance, one line per true angle (mean over repeats)."""
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for angle in np.unique(ev.angle_deg):
+        at = ev.angle_deg == angle
+        dists = np.unique(ev.distance_cm[at])
+        means = [ev.errors[at & (ev.distance_cm == d)].mean() for d in dists]
+        ax.scatter(ev.distance_cm[at], ev.errors[at], s=6, alpha=0.35)
+        ax.plot(dists, means, marker="o", ms=3, label=f"{angle:g} deg")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("distance l (cm)")
+    ax.set_ylabel("bearing error e (deg)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def error_spread(ev: Evaluation, title: str, path: Path) -> Path:
+    """Spread of the error at each true angle over all distances and repeats."""
+    angles = np.unique(ev.angle_deg)
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.boxplot(
+        [ev.errors[ev.angle_deg == a] for a in angles], tick_labels=[f"{a:g}" for a in angles]
+    )
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_xlabel("true bearing (deg)")
+    ax.set_ylabel("bearing error e (deg)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fitness_history(history: np.ndarray, title: str, path: Path) -> Path:
+    """Best sqrt(J) of each generation: every repetition faintly, the median and the best."""
+    rms = np.sqrt(history)
+    gens = np.arange(rms.shape[1])
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for row in rms[:: max(1, len(rms) // 50)]:
+        ax.plot(gens, row, color="0.75", lw=0.6)
+    ax.plot(gens, np.median(rms, axis=0), label="median over repetitions", lw=1.5)
+    ax.plot(gens, rms[np.argmin(rms[:, -1])], label="best repetition", lw=1.5)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness sqrt(J) (deg)")
+    ax.set_title(title)
+    ax.legend()
+    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def weight_distributions(rep_params: np.ndarray, names: list[str], title: str, path: Path) -> Path:
+    """Distribution over the repetitions of each weight found (one box per weight)."""
+    fig, ax = plt.subplots(figsize=(max(6, 0.7 * len(names) + 2), 4.2))
+    ax.boxplot([rep_params[:, k] for k in range(len(names))], tick_labels=names)
+    for k in range(len(names)):
+        jitter = np.random.default_rng(k).uniform(-0.15, 0.15, len(rep_params))
+        ax.scatter(k + 1 + jitter, rep_params[:, k], s=5, alpha=0.4)
+    ax.set_ylim(-0.05, 2.05)
+    ax.set_ylabel("weight value")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    return _save(fig, path)

@@ -1,0 +1,82 @@
+"""Text tables for calibration and evaluation reports, and the stderr progress bar."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from theodolite.bearing.evaluate import PAPER_ANGLE_ORDER, Evaluation
+
+BAR_WIDTH = 30
+
+
+def _angle_columns(evaluations: list[Evaluation]) -> list[float]:
+    present = set().union(*(e.mean_error_by_angle() for e in evaluations))
+    paper = [a for a in PAPER_ANGLE_ORDER if a in present]
+    return paper + sorted(present - set(paper))
+
+
+def _grid(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    line = "  ".join(
+        h.rjust(w) if i else h.ljust(w) for i, (h, w) in enumerate(zip(header, widths, strict=True))
+    )
+    out = [line, "-" * len(line)]
+    for r in rows:
+        out.append(
+            "  ".join(
+                c.rjust(w) if i else c.ljust(w)
+                for i, (c, w) in enumerate(zip(r, widths, strict=True))
+            )
+        )
+    return "\n".join(out)
+
+
+def mean_error_table(labelled: list[tuple[str, Evaluation]]) -> str:
+    """Average error per angle, the form of Tables 4, 6 and 10 (plus RMS and M)."""
+    angles = _angle_columns([e for _, e in labelled])
+    header = ["average error (deg)", *[f"{a:g}" for a in angles], "RMS", "M"]
+    rows = []
+    for label, ev in labelled:
+        by = ev.mean_error_by_angle()
+        cells = [f"{by[a]:+.4f}" if a in by else "" for a in angles]
+        rows.append([label, *cells, f"{ev.rms:.4f}", str(ev.m)])
+    return _grid(header, rows)
+
+
+def rms_cell_table(labelled: list[tuple[str, Evaluation]], key: str) -> str:
+    """RMS error (deg) per angle or per distance for each labelled evaluation."""
+    keys = sorted(set().union(*(ev.rms_by(key) for _, ev in labelled)))
+    unit = "deg" if key == "angle" else "cm"
+    header = [f"RMS (deg) by {key} ({unit})", *[f"{k:g}" for k in keys]]
+    rows = []
+    for label, ev in labelled:
+        by = ev.rms_by(key)
+        rows.append([label, *[f"{by[k]:.2f}" if k in by else "" for k in keys]])
+    return _grid(header, rows)
+
+
+class Progress:
+    """A bar on stderr, redrawn at most every 0.1 s; silent when stderr is not a terminal
+    unless forced, so logs get one final line instead of hundreds."""
+
+    def __init__(self, label: str, stream=None, force: bool = False):
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.live = force or self.stream.isatty()
+        self._last = 0.0
+        self._start = time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter()
+        if done < total and now - self._last < 0.1:
+            return
+        self._last = now
+        if self.live or done >= total:
+            filled = BAR_WIDTH * done // max(total, 1)
+            bar = "#" * filled + "." * (BAR_WIDTH - filled)
+            end = "\n" if done >= total else ""
+            self.stream.write(
+                f"\r{self.label} [{bar}] {done}/{total} {now - self._start:.1f}s{end}"
+            )
+            self.stream.flush()
