@@ -164,7 +164,7 @@ def _quality(robots: int, seed: int, engine: str) -> tuple[list[dict], str]:
     from theodolite.bearing.calibration_cli import fit, weights_from_params
 
     rows = []
-    progress = Progress("quality", force=True)
+    progress = Progress("quality")
     total = robots * 6
     done = 0
     for r in range(robots):
@@ -233,9 +233,7 @@ def cmd_bench(args) -> int:
     print(f"paper protocol: robot {PAPER_ROBOT_SEED}, M = {data.size}, eta mode, Table 2 GA")
     ga_min, ga_med, ga_result = _time_ga(objective)
     deap_start = time.perf_counter()
-    deap_j = deap_ga(
-        objective, 5, ga.GAConfig(), args.deap_repeats, args.seed, Progress("deap", force=True)
-    )
+    deap_j = deap_ga(objective, 5, ga.GAConfig(), args.deap_repeats, args.seed, Progress("deap"))
     deap_s = (time.perf_counter() - deap_start) * 100 / args.deap_repeats
     scaled = args.deap_repeats != 100
     lsq_min, lsq_med, lsq_fit = _time_lsq(data)

@@ -266,9 +266,10 @@ def _plots(args, data, weights, engine, ga_result) -> list[Path]:
         ),
     ]
     if ga_result is not None:
-        names = [f"eta{i + 1}" for i in range(5)] + (
-            [f"lambda{i + 1}" for i in range(5)] if args.mode != "eta" else []
-        )
+        sensors = [f"IR{i + 1}" for i in FRONT_SENSORS]
+        names = [f"eta{k + 1}\n{ir}" for k, ir in enumerate(sensors)]
+        if args.mode != "eta":
+            names += [f"lambda{k + 1}\n{ir}" for k, ir in enumerate(sensors)]
         paths.append(
             plots.fitness_history(
                 ga_result.history, f"GA fitness, {label} (Figs. 10, 15)", out / f"fitness_{tag}.png"
