@@ -112,3 +112,48 @@ def test_holdout_takes_whole_cells_at_every_angle():
 def test_holdout_fraction_must_leave_both_sides(fraction):
     with pytest.raises(Exception, match="--holdout"):
         dataset.holdout_mask(small(), fraction, seed=0)
+
+
+class _Bench:
+    """A neighbour on the scene model: place() moves it, measure() reads like READ_RAW."""
+
+    def __init__(self, stop_after_cells: int | None = None):
+        self.robot = Robot.from_seed(2)
+        self.where = None
+        self.placed = 0
+        self.stop_after = stop_after_cells
+
+    def place(self, angle, dist):
+        if self.stop_after is not None and self.placed == self.stop_after:
+            raise KeyboardInterrupt
+        self.placed += 1
+        self.where = (angle, dist)
+
+    def measure(self):
+        return self.robot.read_raw_batch([self.where[0]], [self.where[1]], samples=2)[0]
+
+
+def test_collect_resumes_an_interrupted_file(tmp_path):
+    plan = plans.get_plan("paper")
+    whole, part = tmp_path / "whole.csv", tmp_path / "part.csv"
+    bench = _Bench()
+    dataset.collect(plan, whole, bench.place, bench.measure)
+    assert bench.placed == 80  # one placement per (angle, distance) cell
+    with pytest.raises(KeyboardInterrupt):
+        first = _Bench(stop_after_cells=7)
+        dataset.collect(plan, part, first.place, first.measure)
+    assert dataset.read_csv(part).size == 7 * 5  # every finished cell is on disk
+    second = _Bench()
+    progress = []
+    dataset.collect(plan, part, second.place, second.measure, lambda d, t: progress.append(d))
+    assert second.placed == 80 - 7  # nothing measured twice
+    assert part.read_bytes() == whole.read_bytes()
+    assert progress[0] == 40 and progress[-1] == 400
+
+
+def test_collect_refuses_a_file_of_another_plan(tmp_path):
+    path = tmp_path / "d.csv"
+    dataset.write_csv(path, small(plan="dense"))
+    bench = _Bench()
+    with pytest.raises(DatasetError, match="does not measure"):
+        dataset.collect(plans.get_plan("paper"), path, bench.place, bench.measure)

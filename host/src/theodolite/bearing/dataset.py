@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,3 +191,65 @@ def holdout_mask(dataset: Dataset, fraction: float, seed: int) -> np.ndarray:
         chosen = rng.choice(dists, size=k, replace=False)
         mask |= at & np.isin(dataset.distance_cm, chosen)
     return mask
+
+
+def collect(
+    plan: Plan,
+    path: Path | str,
+    place: Callable[[float, float], None],
+    measure: Callable[[], np.ndarray],
+    progress: Callable[[int, int], None] | None = None,
+    comments: tuple[str, ...] = (),
+) -> Dataset:
+    """Measure every point of `plan` that `path` does not hold yet, saving after each cell.
+
+    place(angle, distance) puts the neighbour there (a prompt, or the simulator);
+    measure() returns the 8 READ_RAW counts of one repeat. The file is rewritten atomically
+    after every (angle, distance) cell, so an interruption loses at most the cell under way
+    and the next run resumes where this one stopped.
+    """
+    path = Path(path)
+    have = read_csv(path) if path.exists() else None
+    points = plan.points()
+    wanted = set(points)
+    rows: list[tuple[float, float, int, np.ndarray]] = []
+    if have is not None:
+        for a, d, r, s in zip(
+            have.angle_deg, have.distance_cm, have.repeat, have.intensities, strict=True
+        ):
+            if (float(a), float(d), int(r)) not in wanted:
+                raise DatasetError(
+                    f"{path}: holds a sample at {a:g} deg, {d:g} cm, repeat {r} that plan "
+                    f"{plan.name!r} does not measure: use another -o or the plan it was made with"
+                )
+            rows.append((float(a), float(d), int(r), s))
+    done = {(a, d, r) for a, d, r, _ in rows}
+    total = len(points)
+    for angle in plan.angles_deg:
+        for dist in plan.distances_cm:
+            todo = [r for r in range(plan.repeats) if (angle, dist, r) not in done]
+            if not todo:
+                continue
+            place(angle, dist)
+            for r in todo:
+                counts = np.asarray(measure(), dtype=np.int64)
+                if counts.shape != (8,):
+                    raise DatasetError(f"the board returned {counts.size} intensities, not 8")
+                rows.append((angle, dist, r, counts))
+                done.add((angle, dist, r))
+            write_csv(path, _from_rows(rows, plan), comments)
+            if progress:
+                progress(len(done), total)
+    return read_csv(path)
+
+
+def _from_rows(rows, plan: Plan) -> Dataset:
+    """Rows in the plan's order, whatever order they were measured in."""
+    order = {p: i for i, p in enumerate(plan.points())}
+    rows = sorted(rows, key=lambda row: order[row[:3]])
+    return Dataset(
+        np.array([r[0] for r in rows]),
+        np.array([r[1] for r in rows]),
+        np.array([r[2] for r in rows], dtype=np.int64),
+        np.array([r[3] for r in rows], dtype=np.int64).reshape(-1, 8),
+    )
