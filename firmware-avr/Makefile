@@ -9,16 +9,21 @@ AVRDUDE_PORT ?= $(PORT)
 
 BUILD := build
 TARGET := mona
-FW_SRCS := src/main.c src/uart.c src/frame.c src/handler.c src/bearing.c
 # Hardware-free modules: built for the AVR and also for the host tests.
-PURE_SRCS := src/frame.c src/handler.c src/bearing.c
+PURE_SRCS := src/frame.c src/handler.c src/bearing.c src/bearing_model.c src/weight_store.c \
+	src/sampling.c
+FW_SRCS := src/main.c src/uart.c src/adc.c src/emit.c $(PURE_SRCS)
 
 AVR_CC := avr-gcc
 AVR_OBJCOPY := avr-objcopy
 AVR_SIZE := avr-size
 AVR_CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DBAUD=$(BAUD) -Os -std=gnu11 \
-	-Wall -Wextra -Werror -ffunction-sections -fdata-sections -MMD -MP -Isrc
-AVR_LDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections -Wl,-Map=$(BUILD)/$(TARGET).map
+	-Wall -Wextra -Werror -ffunction-sections -fdata-sections -mrelax -MMD -MP -Isrc
+AVR_LDFLAGS := -mmcu=$(MCU) -mrelax -Wl,--gc-sections -Wl,-Map=$(BUILD)/$(TARGET).map
+# Shared prologue/epilogue code: smaller, slower calls; not for the per-bearing kernel.
+COLD_OBJS := $(addprefix $(BUILD)/avr/,main.o handler.o weight_store.o frame.o sampling.o \
+	bearing_model.o)
+$(COLD_OBJS): AVR_CFLAGS += -mcall-prologues
 
 HOST_CC ?= cc
 HOST_CFLAGS := -std=c11 -O2 -g -Wall -Wextra -Werror -Isrc
@@ -62,15 +67,16 @@ $(BUILD)/host/%: test/%.c $(PURE_SRCS) $(wildcard src/*.h)
 
 host-lib: $(BUILD)/host/libbearing.so ## the bearing kernel as a shared library (host ctypes)
 
-$(BUILD)/host/libbearing.so: src/bearing.c src/bearing.h src/mona_protocol.h
+KERNEL_SRCS := src/bearing.c src/bearing_model.c
+$(BUILD)/host/libbearing.so: $(KERNEL_SRCS) src/bearing.h src/mona_protocol.h
 	@mkdir -p $(@D)
-	$(HOST_CC) $(HOST_CFLAGS) -fPIC -shared $< -o $@
+	$(HOST_CC) $(HOST_CFLAGS) -fPIC -shared $(KERNEL_SRCS) -o $@
 
 sim: $(BUILD)/virtual_board ## build the simavr harness (the virtual Mona board)
 
 $(BUILD)/virtual_board: sim/virtual_board.c
 	@mkdir -p $(@D)
-	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS)
+	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS) -lm
 
 flash: $(BUILD)/$(TARGET).hex ## flash over the bootloader: make flash PORT=/dev/ttyACM0
 	@if [ -z "$(AVRDUDE_PORT)" ]; then \

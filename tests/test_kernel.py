@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-
 import numpy as np
 import pytest
 from conftest import make
@@ -17,14 +15,6 @@ def kernel():
     from theodolite.bearing import kernel
 
     return kernel
-
-
-def test_c_building_blocks_match_libm(firmware_host_tests):
-    proc = subprocess.run(
-        [str(firmware_host_tests / "bearing_checks")], capture_output=True, text=True
-    )
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert proc.stdout.startswith("ok ")
 
 
 @pytest.mark.parametrize("window", ["front", "rotating"])

@@ -1,30 +1,178 @@
 /*
- * Virtual Mona board: the real firmware ELF in simavr with UART0 on a pty.
+ * Virtual Mona board: the real firmware ELF in simavr (ATmega2560, 16 MHz) with UART0 on a
+ * pty, ADC0..ADC7 answered from a scene the host sets over a control socket, EEPROM kept in a
+ * file, and resets on request (now, after N cycles, or after N EEPROM byte writes).
  *
- *   virtual_board FIRMWARE.elf
+ *   virtual_board FIRMWARE.elf [--eeprom FILE] [--control SOCKET] [--measure-rate SECONDS]
  *
  * The first line on stdout is "port: /dev/pts/N"; simavr's own chatter goes to stderr.
- * The board runs until the MCU stops or the process gets SIGINT/SIGTERM.
+ * Control protocol (one line per command, one reply line "ok [value]" or "error <why>"):
+ *   mv ON0 .. ON7 OFF0 .. OFF7   millivolts at ADC0..7 while the neighbour's emitter is on/off
+ *   noise SEED SIGMA_MV          Gaussian noise added to every conversion (SIGMA 0: none)
+ *   reset                        reset the MCU now (EEPROM kept)
+ *   reset-after-cycles N         reset once N more cycles have run
+ *   reset-after-writes N         reset right after the N-th further EEPROM byte write
+ *   cycles                       the MCU cycle counter
+ *   stats                        "conversions=N sets=N resets=N eeprom_writes=N cycles=N"
+ * The neighbour's emitter is a 500 Hz square wave (on for the first 16000 cycles of every
+ * 32000), like the firmware's own EMIT MODULATED. --measure-rate runs without pty or socket
+ * for SECONDS of simulated time with a fixed neighbour and prints the measurement-set rate
+ * counted from the firmware's status LED (PB7).
  */
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
+#include <avr_adc.h>
+#include <avr_eeprom.h>
+#include <avr_ioport.h>
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <uart_pty.h>
 
 #define MCU_NAME "atmega2560"
 #define MCU_HZ 16000000UL
+#define VREF_MV 5000u
+#define EEPROM_BYTES 4096u
+#define EECR_DATA_ADDR 0x3F /* EECR in data space */
+#define EECR_EEPE 0x02u
+#define EMITTER_HALF_CYCLES 16000u /* 1 ms at 16 MHz: a 500 Hz square wave */
+#define POLL_EVERY 20000u          /* instructions between control socket polls */
+#define LINE_MAX_BYTES 512
 
 static volatile sig_atomic_t stop_requested;
+static avr_t *avr;
+static avr_irq_t *adc_irqs;
+static uint32_t mv_on[8], mv_off[8];
+static double noise_sigma;
+static uint64_t noise_state = 1;
+static uint8_t *eeprom;
+static uint8_t eeprom_shadow[EEPROM_BYTES];
+static const char *eeprom_path;
+static uint64_t reset_at_cycle;      /* 0: none */
+static long reset_after_writes = -1; /* < 0: none */
+static int reset_now;
+static uint64_t conversions, resets, eeprom_writes, led_toggles;
 
 static void on_signal(int sig)
 {
     (void)sig;
     stop_requested = 1;
+}
+
+/* xorshift64* and Box-Muller: reproducible noise from the seed the host sends. */
+static double uniform01(void)
+{
+    noise_state ^= noise_state >> 12;
+    noise_state ^= noise_state << 25;
+    noise_state ^= noise_state >> 27;
+    return ((noise_state * 2685821657736338717ull) >> 11) * (1.0 / 9007199254740992.0);
+}
+
+static double gaussian(void)
+{
+    double u = uniform01(), v = uniform01();
+    return sqrt(-2.0 * log(u + 1e-300)) * cos(2.0 * M_PI * v);
+}
+
+/* A conversion starts: answer the muxed channel with the scene's millivolts for this moment. */
+static void on_adc_trigger(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    union {
+        avr_adc_mux_t mux;
+        uint32_t v;
+    } e = {.v = value};
+    if (e.mux.kind != ADC_MUX_SINGLE || e.mux.src >= 8) {
+        return;
+    }
+    int on = (avr->cycle / EMITTER_HALF_CYCLES) % 2 == 0;
+    double mv = on ? mv_on[e.mux.src] : mv_off[e.mux.src];
+    if (noise_sigma > 0) {
+        mv += noise_sigma * gaussian();
+    }
+    mv = mv < 0 ? 0 : mv > VREF_MV ? VREF_MV : mv;
+    conversions++;
+    avr_raise_irq(adc_irqs + ADC_IRQ_ADC0 + e.mux.src, (uint32_t)(mv + 0.5));
+}
+
+static void on_led(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)value;
+    (void)param;
+    led_toggles++;
+}
+
+static int save_eeprom(void)
+{
+    if (!eeprom_path) {
+        return 0;
+    }
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp", eeprom_path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(eeprom, 1, EEPROM_BYTES, f) != EEPROM_BYTES || fflush(f) != 0) {
+        fprintf(stderr, "error: cannot write EEPROM file %s: %s\n", tmp, strerror(errno));
+        if (f) {
+            fclose(f);
+        }
+        return -1;
+    }
+    fclose(f);
+    return rename(tmp, eeprom_path);
+}
+
+/* Runs after simavr's own EECR handler: a set EEPE means one byte was just written. */
+static void on_eecr_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param)
+{
+    (void)a;
+    (void)addr;
+    (void)param;
+    if (!(v & EECR_EEPE) || memcmp(eeprom, eeprom_shadow, EEPROM_BYTES) == 0) {
+        return;
+    }
+    memcpy(eeprom_shadow, eeprom, EEPROM_BYTES);
+    eeprom_writes++;
+    save_eeprom();
+    if (reset_after_writes > 0 && --reset_after_writes == 0) {
+        reset_now = 1; /* power fails right after this byte landed */
+        reset_after_writes = -1;
+    }
+}
+
+static int load_eeprom(const char *path)
+{
+    avr_eeprom_desc_t desc = {.ee = NULL, .offset = 0, .size = 1};
+    avr_ioctl(avr, AVR_IOCTL_EEPROM_GET, &desc); /* ee = NULL: a pointer to simavr's array */
+    eeprom = desc.ee;
+    eeprom_path = path;
+    if (path) {
+        FILE *f = fopen(path, "rb");
+        if (f) {
+            size_t n = fread(eeprom, 1, EEPROM_BYTES, f);
+            fclose(f);
+            if (n != EEPROM_BYTES) {
+                fprintf(stderr, "error: EEPROM file %s has %zu bytes, expected %u\n", path, n,
+                        EEPROM_BYTES);
+                return -1;
+            }
+        } else if (errno != ENOENT || save_eeprom() != 0) {
+            fprintf(stderr, "error: cannot open EEPROM file %s: %s\n", path, strerror(errno));
+            return -1;
+        }
+    }
+    memcpy(eeprom_shadow, eeprom, EEPROM_BYTES);
+    return 0;
 }
 
 static avr_t *load_board(const char *elf_path)
@@ -36,21 +184,196 @@ static avr_t *load_board(const char *elf_path)
                 elf_path);
         return NULL;
     }
-    avr_t *avr = avr_make_mcu_by_name(MCU_NAME);
-    if (!avr) {
+    avr_t *a = avr_make_mcu_by_name(MCU_NAME);
+    if (!a) {
         fprintf(stderr, "error: this simavr has no %s core\n", MCU_NAME);
         return NULL;
     }
-    avr_init(avr);
-    avr_load_firmware(avr, &fw);
-    avr->frequency = MCU_HZ;
-    return avr;
+    avr_init(a);
+    avr_load_firmware(a, &fw);
+    a->frequency = MCU_HZ;
+    a->vcc = a->avcc = a->aref = VREF_MV;
+    return a;
+}
+
+static void do_reset(void)
+{
+    avr_reset(avr);
+    avr->vcc = avr->avcc = avr->aref = VREF_MV;
+    resets++;
+    reset_now = 0;
+}
+
+/* One control command; writes the reply line into out. */
+static void control_command(char *line, char *out, size_t cap)
+{
+    char *cmd = strtok(line, " \t\r\n");
+    if (!cmd) {
+        snprintf(out, cap, "error empty command\n");
+        return;
+    }
+    if (strcmp(cmd, "mv") == 0) {
+        uint32_t v[16];
+        for (int i = 0; i < 16; i++) {
+            char *tok = strtok(NULL, " \t\r\n");
+            char *end;
+            double d = tok ? strtod(tok, &end) : -1;
+            if (!tok || *end || d < 0 || d > VREF_MV) {
+                snprintf(out, cap, "error mv needs 16 values in 0..%u\n", VREF_MV);
+                return;
+            }
+            v[i] = (uint32_t)(d + 0.5);
+        }
+        memcpy(mv_on, v, sizeof mv_on);
+        memcpy(mv_off, v + 8, sizeof mv_off);
+        snprintf(out, cap, "ok\n");
+    } else if (strcmp(cmd, "noise") == 0) {
+        char *seed = strtok(NULL, " \t\r\n"), *sigma = strtok(NULL, " \t\r\n");
+        if (!seed || !sigma || atof(sigma) < 0) {
+            snprintf(out, cap, "error noise needs SEED SIGMA_MV\n");
+            return;
+        }
+        noise_state = strtoull(seed, NULL, 10) * 2 + 1;
+        noise_sigma = atof(sigma);
+        snprintf(out, cap, "ok\n");
+    } else if (strcmp(cmd, "reset") == 0) {
+        do_reset();
+        snprintf(out, cap, "ok\n");
+    } else if (strcmp(cmd, "reset-after-cycles") == 0 || strcmp(cmd, "reset-after-writes") == 0) {
+        char *tok = strtok(NULL, " \t\r\n");
+        long long n = tok ? atoll(tok) : 0;
+        if (n <= 0) {
+            snprintf(out, cap, "error %s needs a positive count\n", cmd);
+            return;
+        }
+        if (cmd[12] == 'c') {
+            reset_at_cycle = avr->cycle + (uint64_t)n;
+        } else {
+            reset_after_writes = (long)n;
+        }
+        snprintf(out, cap, "ok\n");
+    } else if (strcmp(cmd, "cycles") == 0) {
+        snprintf(out, cap, "ok %llu\n", (unsigned long long)avr->cycle);
+    } else if (strcmp(cmd, "stats") == 0) {
+        snprintf(out, cap,
+                 "ok conversions=%llu sets=%llu resets=%llu eeprom_writes=%llu cycles=%llu\n",
+                 (unsigned long long)conversions, (unsigned long long)led_toggles,
+                 (unsigned long long)resets, (unsigned long long)eeprom_writes,
+                 (unsigned long long)avr->cycle);
+    } else {
+        snprintf(out, cap, "error unknown command %s\n", cmd);
+    }
+}
+
+static int listen_fd = -1, client_fd = -1;
+static char client_buf[LINE_MAX_BYTES];
+static size_t client_len;
+
+static int open_control(const char *path)
+{
+    struct sockaddr_un addr = {.sun_family = AF_UNIX};
+    if (strlen(path) >= sizeof addr.sun_path) {
+        fprintf(stderr, "error: control socket path too long: %s\n", path);
+        return -1;
+    }
+    strcpy(addr.sun_path, path);
+    unlink(path);
+    listen_fd = socket(AF_UNIX, SOCK_STREAM, 0);
+    if (listen_fd < 0 || bind(listen_fd, (struct sockaddr *)&addr, sizeof addr) != 0 ||
+        listen(listen_fd, 1) != 0) {
+        fprintf(stderr, "error: cannot listen on %s: %s\n", path, strerror(errno));
+        return -1;
+    }
+    return 0;
+}
+
+/* Serve whatever the host sent; never blocks the simulation. */
+static void poll_control(void)
+{
+    struct pollfd p = {.fd = client_fd >= 0 ? client_fd : listen_fd, .events = POLLIN};
+    if (p.fd < 0 || poll(&p, 1, 0) <= 0) {
+        return;
+    }
+    if (client_fd < 0) {
+        client_fd = accept(listen_fd, NULL, NULL);
+        client_len = 0;
+        return;
+    }
+    ssize_t n = read(client_fd, client_buf + client_len, sizeof client_buf - 1 - client_len);
+    if (n <= 0) {
+        close(client_fd);
+        client_fd = -1;
+        return;
+    }
+    client_len += (size_t)n;
+    char *nl;
+    while ((nl = memchr(client_buf, '\n', client_len)) != NULL) {
+        *nl = 0;
+        char reply[256];
+        control_command(client_buf, reply, sizeof reply);
+        if (write(client_fd, reply, strlen(reply)) < 0) {
+            close(client_fd);
+            client_fd = -1;
+            return;
+        }
+        size_t used = (size_t)(nl + 1 - client_buf);
+        memmove(client_buf, nl + 1, client_len - used);
+        client_len -= used;
+    }
+    if (client_len == sizeof client_buf - 1) {
+        client_len = 0; /* an over-long line: drop it */
+    }
+}
+
+static int measure_rate(double seconds)
+{
+    static const uint32_t on[8] = {2000, 1500, 500, 0, 0, 0, 300, 1200};
+    for (int i = 0; i < 8; i++) {
+        mv_on[i] = on[i] + 100u;
+        mv_off[i] = 100u;
+    }
+    uint64_t warmup = MCU_HZ / 10, end = warmup + (uint64_t)(seconds * MCU_HZ);
+    uint64_t toggles_at_warmup = 0;
+    int state = cpu_Running;
+    while (state != cpu_Done && state != cpu_Crashed && avr->cycle < end) {
+        state = avr_run(avr);
+        if (avr->cycle >= warmup && !toggles_at_warmup) {
+            toggles_at_warmup = led_toggles + 1; /* +1 keeps it non-zero */
+        }
+    }
+    if (state == cpu_Crashed || state == cpu_Done) {
+        fprintf(stderr, "error: the firmware stopped at pc=0x%05x\n", avr->pc);
+        return 1;
+    }
+    uint64_t sets = led_toggles - (toggles_at_warmup - 1);
+    printf("sets=%llu sim_seconds=%.3f achieved_hz=%.2f conversions=%llu\n",
+           (unsigned long long)sets, seconds, sets / seconds, (unsigned long long)conversions);
+    return 0;
 }
 
 int main(int argc, char **argv)
 {
-    if (argc != 2) {
-        fprintf(stderr, "usage: %s FIRMWARE.elf\n", argv[0]);
+    const char *elf = NULL, *eeprom_file = NULL, *control = NULL;
+    double rate_seconds = 0;
+    for (int i = 1; i < argc; i++) {
+        if (strcmp(argv[i], "--eeprom") == 0 && i + 1 < argc) {
+            eeprom_file = argv[++i];
+        } else if (strcmp(argv[i], "--control") == 0 && i + 1 < argc) {
+            control = argv[++i];
+        } else if (strcmp(argv[i], "--measure-rate") == 0 && i + 1 < argc) {
+            rate_seconds = atof(argv[++i]);
+        } else if (!elf && argv[i][0] != '-') {
+            elf = argv[i];
+        } else {
+            elf = NULL;
+            break;
+        }
+    }
+    if (!elf) {
+        fprintf(stderr,
+                "usage: %s FIRMWARE.elf [--eeprom FILE] [--control SOCKET] "
+                "[--measure-rate SECONDS]\n",
+                argv[0]);
         return 2;
     }
     /* simavr prints its own messages on stdout; keep stdout for the port line alone. */
@@ -58,8 +381,21 @@ int main(int argc, char **argv)
     int saved_stdout = dup(STDOUT_FILENO);
     dup2(STDERR_FILENO, STDOUT_FILENO);
 
-    avr_t *avr = load_board(argv[1]);
-    if (!avr) {
+    avr = load_board(elf);
+    if (!avr || load_eeprom(eeprom_file) != 0) {
+        return 1;
+    }
+    adc_irqs = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, 0);
+    avr_irq_register_notify(adc_irqs + ADC_IRQ_OUT_TRIGGER, on_adc_trigger, NULL);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 7), on_led, NULL);
+    avr_register_io_write(avr, EECR_DATA_ADDR, on_eecr_write, NULL);
+
+    if (rate_seconds > 0) {
+        fflush(stdout);
+        dup2(saved_stdout, STDOUT_FILENO);
+        return measure_rate(rate_seconds);
+    }
+    if (control && open_control(control) != 0) {
         return 1;
     }
     static uart_pty_t pty;
@@ -75,10 +411,23 @@ int main(int argc, char **argv)
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     int state = cpu_Running;
+    uint32_t since_poll = 0;
     while (!stop_requested && state != cpu_Done && state != cpu_Crashed) {
         state = avr_run(avr);
+        if (reset_now || (reset_at_cycle && avr->cycle >= reset_at_cycle)) {
+            reset_at_cycle = 0;
+            do_reset();
+            state = cpu_Running;
+        }
+        if (++since_poll >= POLL_EVERY) {
+            since_poll = 0;
+            poll_control();
+        }
     }
     uart_pty_stop(&pty);
+    if (control) {
+        unlink(control);
+    }
     if (state == cpu_Crashed) {
         fprintf(stderr, "error: the firmware crashed at pc=0x%05x\n", avr->pc);
         return 1;

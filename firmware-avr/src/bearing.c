@@ -3,117 +3,32 @@
 #ifdef __AVR__
 #include <avr/pgmspace.h>
 #define TABLE_U16(t, i) pgm_read_word(&(t)[i])
-#define TABLE_U32(t, i) pgm_read_dword(&(t)[i])
 #else
 #define PROGMEM
 #define TABLE_U16(t, i) ((t)[i])
-#define TABLE_U32(t, i) ((t)[i])
 #endif
 
-/* atan(i / 128) for i = 0..128 in quarter bam16 units: round(atan(i / 128) * 4 * 32768 / pi). */
-static const uint16_t atan_table[129] PROGMEM = {
-    0,     326,   652,   978,   1303,  1629,  1954,  2279,  2604,  2929,  3253,  3577,  3900,
-    4223,  4545,  4867,  5188,  5509,  5829,  6148,  6467,  6784,  7101,  7418,  7733,  8047,
-    8361,  8673,  8985,  9296,  9605,  9914,  10221, 10527, 10832, 11136, 11439, 11740, 12040,
-    12339, 12637, 12933, 13228, 13522, 13814, 14105, 14394, 14682, 14968, 15253, 15537, 15819,
-    16100, 16379, 16656, 16932, 17206, 17479, 17750, 18020, 18288, 18554, 18819, 19083, 19344,
-    19604, 19862, 20119, 20374, 20627, 20879, 21129, 21378, 21624, 21870, 22113, 22355, 22595,
-    22834, 23070, 23306, 23539, 23771, 24001, 24230, 24457, 24682, 24906, 25128, 25349, 25568,
-    25785, 26001, 26215, 26427, 26638, 26848, 27056, 27262, 27467, 27670, 27871, 28072, 28270,
-    28467, 28663, 28857, 29050, 29241, 29430, 29619, 29805, 29991, 30175, 30357, 30538, 30718,
-    30896, 31073, 31248, 31423, 31595, 31767, 31937, 32106, 32273, 32439, 32604, 32768,
+/* 24-bit arithmetic where avr-gcc has it (three-byte shifts and compares); same values. */
+#ifdef __AVR__
+typedef __uint24 u24_t;
+#else
+typedef uint32_t u24_t;
+#endif
+
+/* atan(i / 64) for i = 0..64 in quarter bam16 units: round(atan(i / 64) * 4 * 32768 / pi). */
+static const uint16_t atan_table[65] PROGMEM = {
+    0,     652,   1303,  1954,  2604,  3253,  3900,  4545,  5188,  5829,  6467,  7101,  7733,
+    8361,  8985,  9605,  10221, 10832, 11439, 12040, 12637, 13228, 13814, 14394, 14968, 15537,
+    16100, 16656, 17206, 17750, 18288, 18819, 19344, 19862, 20374, 20879, 21378, 21870, 22355,
+    22834, 23306, 23771, 24230, 24682, 25128, 25568, 26001, 26427, 26848, 27262, 27670, 28072,
+    28467, 28857, 29241, 29619, 29991, 30357, 30718, 31073, 31423, 31767, 32106, 32439, 32768,
 };
 
-#define CORDIC_STEPS 22u
-/* atan(2^-i) in bam32: round(atan(2^-i) / (2 pi) * 2^32). */
-static const uint32_t cordic_atan[CORDIC_STEPS] PROGMEM = {
-    536870912, 316933406, 167458907, 85004756, 42667331, 21354465, 10679838, 5340245,
-    2670163,   1335087,   667544,    333772,   166886,   83443,    41722,    20861,
-    10430,     5215,      2608,      1304,     652,      326,
-};
-#define CORDIC_GAIN_Q30 652032874l /* prod 1 / sqrt(1 + 2^-2i), Q1.30 */
-#define BAM32_QUARTER 0x40000000l
-
-void bearing_weights_default(bearing_weights_t *w)
-{
-    for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
-        w->eta[i] = BEARING_WEIGHT_ONE;
-        w->lambda[i] = BEARING_WEIGHT_ONE;
-    }
-    w->window = MONA_WINDOW_FRONT;
-}
-
-void bearing_cordic(uint32_t angle_bam32, int32_t *cos_q30, int32_t *sin_q30)
-{
-    /* CORDIC converges for |z| < 99 deg: fold the other half turn in by negating. */
-    int32_t z = (int32_t)angle_bam32;
-    uint8_t negate = 0;
-    if (z > BAM32_QUARTER || z < -BAM32_QUARTER) {
-        z = (int32_t)(angle_bam32 + 0x80000000ul);
-        negate = 1;
-    }
-    int32_t x = CORDIC_GAIN_Q30;
-    int32_t y = 0;
-    for (uint8_t i = 0; i < CORDIC_STEPS; i++) {
-        int32_t dx = y >> i;
-        int32_t dy = x >> i;
-        int32_t dz = (int32_t)TABLE_U32(cordic_atan, i);
-        if (z >= 0) {
-            x -= dx;
-            y += dy;
-            z -= dz;
-        } else {
-            x += dx;
-            y -= dy;
-            z += dz;
-        }
-    }
-    *cos_q30 = negate ? -x : x;
-    *sin_q30 = negate ? -y : y;
-}
-
-void bearing_model_load(bearing_model_t *m, const bearing_weights_t *w)
-{
-    int32_t v[BEARING_SENSORS]
-             [5]; /* per sensor: eta, eta cos|sin (lambda 45), (lambda 90), Q2.29 */
-    uint32_t largest = 0;
-    for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
-        int32_t eta = (int32_t)w->eta[i];
-        v[i][0] = eta << 15;
-        for (uint8_t k = 1; k <= 2; k++) {
-            int32_t c, s;
-            bearing_cordic((uint32_t)w->lambda[i] << (14 + k), &c, &s); /* lambda * k * 45 deg */
-            v[i][2 * k - 1] = eta * ((c + (1l << 14)) >> 15);
-            v[i][2 * k] = eta * ((s + (1l << 14)) >> 15);
-        }
-        for (uint8_t j = 0; j < 5; j++) {
-            uint32_t mag = v[i][j] < 0 ? (uint32_t)-v[i][j] : (uint32_t)v[i][j];
-            if (mag > largest) {
-                largest = mag;
-            }
-        }
-    }
-    uint8_t shift = 0;
-    while (((largest + (shift ? 1ul << (shift - 1) : 0)) >> shift) > 32767u) {
-        shift++;
-    }
-    int32_t half = shift ? 1l << (shift - 1) : 0;
-    for (uint8_t c = 0; c < BEARING_SENSORS; c++) {
-        uint8_t r1 = (c + 1) & 7, l1 = (c - 1) & 7, r2 = (c + 2) & 7, l2 = (c - 2) & 7;
-        const int32_t row[BEARING_ROW] = {v[c][0],  v[r1][1],  v[l1][1], v[r2][3], v[l2][3],
-                                          v[r1][2], -v[l1][2], v[r2][4], -v[l2][4]};
-        for (uint8_t j = 0; j < BEARING_ROW; j++) {
-            m->row[c][j] = (int16_t)((row[j] + half) >> shift);
-        }
-    }
-    m->window = w->window;
-}
-
-/* floor(num * 2^15 / den) for 0 <= num <= den < 2^15, den > 0: 15 restoring steps. */
-static inline __attribute__((always_inline)) uint16_t ratio_q15(uint16_t num, uint16_t den)
+/* floor(num * 2^14 / den) for 0 <= num <= den < 2^23, den > 0: 14 restoring steps. */
+static inline __attribute__((always_inline)) uint16_t ratio_q14(u24_t num, u24_t den)
 {
     if (num >= den) {
-        return 0x8000u;
+        return 0x4000u;
     }
     uint16_t q = 0;
     /* Unrolled: the loop counter would cost a fifth of the division. */
@@ -140,7 +55,6 @@ static inline __attribute__((always_inline)) uint16_t ratio_q15(uint16_t num, ui
     RATIO_STEP();
     RATIO_STEP();
     RATIO_STEP();
-    RATIO_STEP();
 #undef RATIO_STEP
     return q;
 }
@@ -149,25 +63,19 @@ static inline __attribute__((always_inline)) int16_t atan2_bam16(int32_t y, int3
 {
     uint32_t ax = x < 0 ? (uint32_t)-x : (uint32_t)x;
     uint32_t ay = y < 0 ? (uint32_t)-y : (uint32_t)y;
-    /* Keep 15 significant bits of the larger component: the ratio then needs 16-bit steps. */
+    /* Drop whole bytes until both fit 23 bits: at least 15 significant bits stay. */
     uint32_t big = ax > ay ? ax : ay;
     while (big >= 0x800000ul) {
         big >>= 8;
         ax >>= 8;
         ay >>= 8;
     }
-    uint16_t top = (uint16_t)(big >> 8); /* big < 2^23 now */
-    while (top >= 0x80u) {               /* big >= 2^15: one more bit */
-        top >>= 1;
-        ax >>= 1;
-        ay >>= 1;
-    }
     uint8_t steep = ay > ax;
-    uint16_t num = (uint16_t)(steep ? ax : ay), den = (uint16_t)(steep ? ay : ax);
-    uint16_t t = ratio_q15(num, den);
-    uint8_t idx = (uint8_t)(t >> 8);
+    u24_t num = (u24_t)(steep ? ax : ay), den = (u24_t)(steep ? ay : ax);
+    uint16_t t = ratio_q14(num, den);
+    uint8_t idx = (uint8_t)(t >> 8); /* 64 segments, linear in between */
     uint16_t quarter = TABLE_U16(atan_table, idx);
-    if (idx < 128) {
+    if (idx < 64) {
         uint16_t step = TABLE_U16(atan_table, idx + 1) - quarter;
         quarter += (uint16_t)(((uint32_t)step * (uint16_t)(t & 0xFFu) + 128u) >> 8);
     }
@@ -189,25 +97,28 @@ int16_t bearing_atan2(int32_t y, int32_t x)
     return atan2_bam16(y, x);
 }
 
-/* The sensor whose direction is nearest the unweighted all-8 vector (r = 181/256 ~ cos 45). */
+/*
+ * The sensor nearest the direction of the unweighted all-8 vector (x, y), r = 181/256 ~ cos 45:
+ * the vector's angle rounded to a multiple of 45 deg, found by comparing |y| / |x| against
+ * tan 22.5 ~ 106/256 and tan 67.5 deg.
+ */
 static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
 {
-    int32_t a = (int32_t)s[0] - s[4];
-    int32_t b = (int32_t)s[2] - s[6];
-    int32_t p = (int32_t)s[1] - s[5];
-    int32_t q = (int32_t)s[7] - s[3];
-    int32_t x = a * 256 + (p + q) * 181;
-    int32_t y = b * 256 + (p - q) * 181;
-    int32_t diag_r = ((x + y) * 181) >> 8; /* towards IR2 */
-    int32_t diag_l = ((y - x) * 181) >> 8; /* towards IR4 */
-    int32_t dot[BEARING_SENSORS] = {x, diag_r, y, diag_l, -x, -diag_r, -y, -diag_l};
-    uint8_t best = 0;
-    for (uint8_t i = 1; i < BEARING_SENSORS; i++) {
-        if (dot[i] > dot[best]) {
-            best = i;
-        }
+    int16_t p = (int16_t)(s[1] - s[5]); /* IR2 (45) against IR6 (-135) */
+    int16_t q = (int16_t)(s[7] - s[3]); /* IR8 (-45) against IR4 (135) */
+    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + (((int32_t)(p + q) * 181) >> 8));
+    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + (((int32_t)(p - q) * 181) >> 8));
+    int32_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
+    if (ay * 256 < ax * 106) {
+        return x < 0 ? 4 : 0;
     }
-    return best;
+    if (ax * 256 < ay * 106) {
+        return y < 0 ? 6 : 2;
+    }
+    if (y >= 0) {
+        return x >= 0 ? 1 : 3;
+    }
+    return x >= 0 ? 7 : 5;
 }
 
 /* acc += a * b for a signed and b unsigned 16-bit: four hardware multiplies on the AVR
@@ -241,7 +152,7 @@ static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, u
 #endif
 }
 
-/* The weighted sums over the window centred on sensor c (inlined: c = 0 folds for front). */
+/* The weighted sums over the window centred on sensor c . */
 static inline __attribute__((always_inline)) void window_sums(const bearing_model_t *m,
                                                               const uint16_t *s, uint8_t c,
                                                               int32_t *px, int32_t *py,
@@ -278,10 +189,8 @@ void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t satura
     uint8_t c = 0;
     if (m->window == MONA_WINDOW_ROTATING) {
         c = coarse_centre(s);
-        window_sums(m, s, c, &x, &y, &out->signal);
-    } else {
-        window_sums(m, s, 0, &x, &y, &out->signal);
     }
+    window_sums(m, s, c, &x, &y, &out->signal);
     out->active = active;
     out->saturated = saturated;
     out->centre = c;
@@ -292,18 +201,4 @@ void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t satura
     }
     out->status = MONA_BEARING_STATUS_OK;
     out->angle = (int16_t)(uint16_t)(atan2_bam16(y, x) + (uint16_t)c * BEARING_BAM_PER_SENSOR);
-}
-
-void bearing_compute_batch(const bearing_weights_t *w, const uint16_t *s, uint32_t n,
-                           int16_t *angle, uint8_t *status, uint8_t *centre)
-{
-    bearing_model_t m;
-    bearing_result_t r;
-    bearing_model_load(&m, w);
-    for (uint32_t row = 0; row < n; row++) {
-        bearing_compute(&m, s + row * BEARING_SENSORS, 0, &r);
-        angle[row] = r.angle;
-        status[row] = r.status;
-        centre[row] = r.centre;
-    }
 }

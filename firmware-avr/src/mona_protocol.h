@@ -7,7 +7,7 @@
 
 #define MONA_PROTO_MAJOR 1u
 #define MONA_PROTO_MINOR 0u
-#define MONA_SCHEMA_HASH 0xF03C51AEul
+#define MONA_SCHEMA_HASH 0x88D621BAul
 #define MONA_MAX_PAYLOAD 80u
 #define MONA_REPLY_FLAG 0x80u
 
@@ -131,12 +131,12 @@ typedef struct __attribute__((packed)) {
 } mona_get_bearing_to_host_t;
 _Static_assert(sizeof(mona_get_bearing_to_host_t) == MONA_GET_BEARING_TO_HOST_LEN, "mona_get_bearing_to_host_t layout");
 
-/* STREAM: Send BEARING frames every period_ms (rounded up to whole measurement sets); 0 stops. */
+/* STREAM: Send a BEARING frame after every `sets` measurement sets (INFO set_us each); 0 stops. */
 #define MONA_STREAM_ID 0x05u
 #define MONA_STREAM_TO_DEVICE_TYPE 0x05u
 #define MONA_STREAM_TO_DEVICE_LEN 2u
 typedef struct __attribute__((packed)) {
-    uint16_t period_ms;
+    uint16_t sets;
 } mona_stream_to_device_t;
 _Static_assert(sizeof(mona_stream_to_device_t) == MONA_STREAM_TO_DEVICE_LEN, "mona_stream_to_device_t layout");
 #define MONA_STREAM_TO_HOST_TYPE 0x85u

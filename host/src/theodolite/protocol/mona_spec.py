@@ -104,10 +104,10 @@ PROTOCOL = Protocol(
         Message(
             'STREAM',
             0x05,
-            'Send BEARING frames every period_ms (rounded up to whole measurement sets); 0 stops.',
+            'Send a BEARING frame after every `sets` measurement sets (INFO set_us each); 0 stops.',
             Layout(
                 (
-                    Field('period_ms', 'u16', 1, None),
+                    Field('sets', 'u16', 1, None),
                 )
             ),
             Layout(
@@ -184,5 +184,5 @@ PROTOCOL = Protocol(
             ),
         ),
     ),
-    schema_hash=0xF03C51AE,
+    schema_hash=0x88D621BA,
 )
