@@ -103,3 +103,14 @@ def test_uncalibrated_heterogeneous_robot_has_paper_sized_errors():
     ideal = rms(Robot.from_seed(0, heterogeneity=0.0))
     assert 2.0 < ideal < 8.0
     assert np.median([rms(Robot.from_seed(s)) for s in range(10)]) > ideal + 3.0
+
+
+def test_ideal_board_error_falls_with_distance():
+    """Section 6.1: closer robots err more (parallax, emitter beam, narrow receivers)."""
+    robot = Robot.from_seed(0, heterogeneity=0.0)
+    psi = np.radians(np.asarray(scene.NOMINAL_PSI_DEG)[[0, 1, 2, 6, 7]])
+    dists = np.arange(5.0, 21.0)
+    s = robot.signal_mv(np.full(dists.size, 15.0), dists)[:, [0, 1, 2, 6, 7]]
+    err = 15.0 - np.degrees(np.arctan2(s @ np.sin(psi), s @ np.cos(psi)))
+    assert np.all(np.diff(np.abs(err)) < 0)
+    assert abs(err[0]) > 3 * abs(err[-1])
