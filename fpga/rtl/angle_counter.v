@@ -56,7 +56,7 @@ module angle_counter #(
             zeroed_reg <= 1'b1;
             age_reg <= {AGE_W{1'b0}};
         end else begin
-            count_reg <= count_reg + delta;
+            if (step) count_reg <= count_reg + delta;
             if (tick_us && age_reg != {AGE_W{1'b1}}) age_reg <= age_reg + 1'b1;
         end
     end

@@ -241,40 +241,48 @@ module ccpu_top #(
         end
     endfunction
 
-    reg [CAP_BYTES*8-1:0] cap_body;
-    reg [STAT_BYTES*8-1:0] stat_body;
-    integer p;
-    always @* begin
-        cap_body = {(CAP_BYTES*8){1'b0}};
-        cap_body[AI-1:0] = active;
-        cap_body[15:8] = cap_flags;
-        cap_body[16 +: 32] = widen(rev_counts[active*W +: W]);
-        cap_body[48 +: 32] = widen(start_count);
-        for (p = 0; p < PHOTOS && p < 4; p = p + 1) begin
-            cap_body[80 + 32*p +: 32] = widen(pd_rise_count[p*W +: W]);
-            cap_body[208 + 32*p +: 32] = widen(pd_fall_count[p*W +: W]);
-            cap_body[336 + 16*p +: 16] = pd_rise_dt[p*TIME_W +: TIME_W];
-            cap_body[400 + 16*p +: 16] = pd_rise_span[p*TIME_W +: TIME_W];
-            cap_body[464 + 16*p +: 16] = pd_fall_dt[p*TIME_W +: TIME_W];
-            cap_body[528 + 16*p +: 16] = pd_fall_span[p*TIME_W +: TIME_W];
-            cap_body[592 + 8*p +: 8] = {5'd0, pd_pulses[3*p +: 3]};
-        end
-    end
+    // frame bodies, little-endian, in the order of protocol/ccpu.toml (4 photodiodes, 3 lasers)
+    wire [CAP_BYTES*8-1:0]  cap_body;
+    wire [STAT_BYTES*8-1:0] stat_body;
+    wire [7:0]              laser_byte = {{(8-AI){1'b0}}, active};  // LASERS < 8
+    wire [7:0]              mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
 
-    always @* begin
-        stat_body = {(STAT_BYTES*8){1'b0}};
-        stat_body[7:0] = mode;
-        stat_body[8 +: 16] = status_faults_reg;
-        stat_body[24 +: LASERS] = laser_mask;
-        for (p = 0; p < LASERS && p < 3; p = p + 1)
-            stat_body[32 + 32*p +: 32] = widen(rev_counts[p*W +: W]);
-        stat_body[128 +: 32] = CLK_HZ;
-        stat_body[160 +: 32] = CCPU_SCHEMA_HASH;
-        stat_body[192 +: 8] = cmds_ok_reg;
-        stat_body[200 +: 8] = cmd_errors_reg;
-        stat_body[208 +: 8] = dropped_reg;
-        stat_body[216 +: 8] = last_seq;
-    end
+    assign cap_body[15:0] = {cap_flags, laser_byte};
+    assign cap_body[16 +: 32] = widen(rev_counts[active*W +: W]);
+    assign cap_body[48 +: 32] = widen(start_count);
+    generate
+        for (g = 0; g < 4; g = g + 1) begin : capture_fields
+            if (g < PHOTOS) begin : present
+                assign cap_body[80 + 32*g +: 32] = widen(pd_rise_count[g*W +: W]);
+                assign cap_body[208 + 32*g +: 32] = widen(pd_fall_count[g*W +: W]);
+                assign cap_body[336 + 16*g +: 16] = pd_rise_dt[g*TIME_W +: TIME_W];
+                assign cap_body[400 + 16*g +: 16] = pd_rise_span[g*TIME_W +: TIME_W];
+                assign cap_body[464 + 16*g +: 16] = pd_fall_dt[g*TIME_W +: TIME_W];
+                assign cap_body[528 + 16*g +: 16] = pd_fall_span[g*TIME_W +: TIME_W];
+                assign cap_body[592 + 8*g +: 8] = {5'd0, pd_pulses[3*g +: 3]};
+            end else begin : absent
+                assign cap_body[80 + 32*g +: 32] = 32'd0;
+                assign cap_body[208 + 32*g +: 32] = 32'd0;
+                assign cap_body[336 + 16*g +: 16] = 16'd0;
+                assign cap_body[400 + 16*g +: 16] = 16'd0;
+                assign cap_body[464 + 16*g +: 16] = 16'd0;
+                assign cap_body[528 + 16*g +: 16] = 16'd0;
+                assign cap_body[592 + 8*g +: 8] = 8'd0;
+            end
+        end
+        for (g = 0; g < 3; g = g + 1) begin : status_counts
+            if (g < LASERS) begin : present
+                assign stat_body[32 + 32*g +: 32] = widen(rev_counts[g*W +: W]);
+            end else begin : absent
+                assign stat_body[32 + 32*g +: 32] = 32'd0;
+            end
+        end
+    endgenerate
+
+    assign stat_body[31:0] = {mask_byte, status_faults_reg, mode};
+    assign stat_body[128 +: 32] = CLK_HZ;
+    assign stat_body[160 +: 32] = CCPU_SCHEMA_HASH;
+    assign stat_body[192 +: 32] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
 
     wire [6:0] flen = (fstate_reg == F_CAPTURE) ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
     wire [7:0] fbyte = (fidx_reg == 7'd0)

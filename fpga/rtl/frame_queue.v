@@ -61,7 +61,7 @@ module frame_queue #(
 
     always @(posedge clk) begin
         if (wr_en && !full) mem[{wr_slot, wr_addr}] <= wr_data;
-        mem_q <= mem[rd_addr_reg];
+        if (rstate_reg == R_FETCH) mem_q <= mem[rd_addr_reg];
     end
 
     always @(posedge clk) begin

@@ -3,7 +3,9 @@
 
 // Input conditioning for asynchronous inputs: a 2-flip-flop synchroniser per bit, then a glitch
 // filter that passes a new level only after it has held for min_width clocks. Every bit sees the
-// same latency (2 + max(min_width, 1) clocks), so relative edge timing is preserved.
+// same latency (2 + max(min_width, 1) clocks), so relative edge timing is preserved. The filter
+// works on the whole vector and skips the per-bit work on clocks where no bit is changing,
+// which keeps event-driven simulation fast.
 module input_filter #(
     parameter integer WIDTH = 1,
     parameter integer FILTER_W = 8
@@ -18,46 +20,52 @@ module input_filter #(
     output wire [WIDTH-1:0]    fall        // one-clock strobe when level goes low
 );
 
-    reg [WIDTH-1:0] meta_reg = {WIDTH{1'b0}};
-    reg [WIDTH-1:0] sync_reg = {WIDTH{1'b0}};
-    reg [WIDTH-1:0] level_reg = {WIDTH{1'b0}};
-    reg [WIDTH-1:0] rise_reg = {WIDTH{1'b0}};
-    reg [WIDTH-1:0] fall_reg = {WIDTH{1'b0}};
+    reg [WIDTH-1:0]    meta_reg = {WIDTH{1'b0}};
+    reg [WIDTH-1:0]    sync_reg = {WIDTH{1'b0}};
+    reg [WIDTH-1:0]    level_reg = {WIDTH{1'b0}};
+    reg [WIDTH-1:0]    rise_reg = {WIDTH{1'b0}};
+    reg [WIDTH-1:0]    fall_reg = {WIDTH{1'b0}};
+    reg [FILTER_W-1:0] held_mem [0:WIDTH-1];  // clocks the new level has held, per bit
+    reg                stale_reg = 1'b0;       // some held count may be non-zero
+
+    wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
 
     assign level = level_reg;
     assign rise = rise_reg;
     assign fall = fall_reg;
+
+    integer i;
+    initial begin
+        for (i = 0; i < WIDTH; i = i + 1) held_mem[i] = {FILTER_W{1'b0}};
+    end
 
     always @(posedge clk) begin
         meta_reg <= in_async;
         sync_reg <= meta_reg;
     end
 
-    genvar i;
-    generate
-        for (i = 0; i < WIDTH; i = i + 1) begin : bit_filter
-            reg [FILTER_W-1:0] held_reg = {FILTER_W{1'b0}};  // clocks the new level has held
-            wire accept = (sync_reg[i] != level_reg[i]) && (held_reg + 1'b1 >= min_width);
-
-            always @(posedge clk) begin
-                rise_reg[i] <= 1'b0;
-                fall_reg[i] <= 1'b0;
-                if (rst) begin
-                    level_reg[i] <= 1'b0;
-                    held_reg <= {FILTER_W{1'b0}};
-                end else if (accept) begin
+    always @(posedge clk) begin
+        if (rise_reg != 0) rise_reg <= {WIDTH{1'b0}};
+        if (fall_reg != 0) fall_reg <= {WIDTH{1'b0}};
+        if (rst) begin
+            level_reg <= {WIDTH{1'b0}};
+            for (i = 0; i < WIDTH; i = i + 1) held_mem[i] <= {FILTER_W{1'b0}};
+        end else if (differs != 0 || stale_reg) begin
+            stale_reg <= (differs != 0);
+            for (i = 0; i < WIDTH; i = i + 1) begin
+                if (!differs[i]) begin
+                    held_mem[i] <= {FILTER_W{1'b0}};
+                end else if (held_mem[i] + 1'b1 >= min_width) begin
                     level_reg[i] <= sync_reg[i];
                     rise_reg[i] <= sync_reg[i];
                     fall_reg[i] <= ~sync_reg[i];
-                    held_reg <= {FILTER_W{1'b0}};
-                end else if (sync_reg[i] != level_reg[i]) begin
-                    held_reg <= held_reg + 1'b1;
+                    held_mem[i] <= {FILTER_W{1'b0}};
                 end else begin
-                    held_reg <= {FILTER_W{1'b0}};
+                    held_mem[i] <= held_mem[i] + 1'b1;
                 end
             end
         end
-    endgenerate
+    end
 
 endmodule
 

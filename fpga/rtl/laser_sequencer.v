@@ -135,11 +135,14 @@ module laser_sequencer #(
             served_reg <= {LASERS{1'b0}};
             missed_reg <= {(2*LASERS){1'b0}};
         end else begin
-            for (m = 0; m < LASERS; m = m + 1) begin
-                if (!in_window[m] && !(laser_en_reg[m])) served_reg[m] <= 1'b0;
-                if (!tracking) missed_reg[2*m +: 2] <= 2'd0;
-                else if (beam_rise[m] && missed_reg[2*m +: 2] != 2'd3)
-                    missed_reg[2*m +: 2] <= missed_reg[2*m +: 2] + 2'd1;
+            // windows and beam-breaks only change when a motor steps
+            if (steps != 0 || beam_rise != 0) begin
+                for (m = 0; m < LASERS; m = m + 1) begin
+                    if (!in_window[m] && !(laser_en_reg[m])) served_reg[m] <= 1'b0;
+                    if (!tracking) missed_reg[2*m +: 2] <= 2'd0;
+                    else if (beam_rise[m] && missed_reg[2*m +: 2] != 2'd3)
+                        missed_reg[2*m +: 2] <= missed_reg[2*m +: 2] + 2'd1;
+                end
             end
             case (state_reg)
                 S_IDLE: begin
