@@ -1,43 +1,175 @@
-"""Fix assembly: one NDJSON record per complete set of angles, honest status on failures."""
+"""The tracking pipeline: CCPU bytes -> NDJSON fixes, through a pty and a log, and replay."""
 
 from __future__ import annotations
+
+import io
+import json
 
 import numpy as np
 import pytest
 
-from theodolite.laser.geometry import forward_angles
+from theodolite.laser.laser_bench_cli import ideal_ccpu_frames, ideal_frames_for_angles
 from theodolite.laser.setup import Setup
-from theodolite.laser.track import FixAssembler, LaserAngle
+from theodolite.laser.track import Pipeline
 
 pytestmark = pytest.mark.host
 
-SETUP = Setup().with_changes(tool_offset_mm=(0.0, 0.0, 10.0))
+
+def ideal_setup():
+    from theodolite.laser.setup import LaserMapping
+
+    return Setup().with_changes(
+        lasers={"A": LaserMapping(30, 1), "C": LaserMapping(200, -1), "D": LaserMapping(10, 1)},
+        tool_offset_mm=(0.0, 0.0, 10.0),
+    )
 
 
-def angles_of(point):
-    return [float(a) for a in forward_angles(np.array(point), SETUP.baseline_mm)]
+POINTS = np.array([[900.0, 100.0, -200.0], [1500.0, -300.0, 400.0], [600.0, 0.0, 0.0]])
 
 
-def test_complete_set_gives_tool_position_with_std():
-    asm = FixAssembler(SETUP)
-    phi = angles_of([900.0, 100.0, -200.0])
-    assert asm.add(1.0, LaserAngle(0, phi[0])) is None
-    assert asm.add(1.1, LaserAngle(1, phi[1])) is None
-    fix = asm.add(1.2, LaserAngle(2, phi[2]))
-    assert fix["status"] == "ok" and fix["seq"] == 0 and fix["t"] == 1.2
-    np.testing.assert_allclose(fix["position_mm"], [900.0, 100.0, -190.0], atol=1e-3)
-    assert all(s > 0 for s in fix["std_mm"])
-    assert set(fix) == {"t", "seq", "position_mm", "std_mm", "status", "revs_per_fix"}
+def test_pipeline_turns_frames_into_fixes_and_never_a_corrupted_frame():
+    setup = ideal_setup()
+    frames = ideal_ccpu_frames(setup, POINTS)
+    # Corrupt one byte of the first point's D capture: that point must not give a fix.
+    bad = bytearray(frames[3])
+    bad[10] ^= 0x01
+    frames[3] = bytes(bad)
+    out = io.StringIO()
+    pipeline = Pipeline(setup, out=out)
+    for i, frame in enumerate(frames):
+        pipeline.feed(float(i), frame)
+    fixes = [json.loads(line) for line in out.getvalue().splitlines()]
+    stats = pipeline.reader.stats
+    assert stats.crc_errors == 1 and stats.resyncs == 1 and stats.seq_gaps == 1
+    # A and C of point 0 pair with D of point 1 only once the set is complete: the assembler
+    # needs a fresh capture from every laser, so the first fix appears at point 1's D.
+    assert all(f["status"] == "ok" for f in fixes)
+    want = POINTS[1:] + [0.0, 0.0, 10.0]
+    np.testing.assert_allclose([f["position_mm"] for f in fixes][-2:], want, atol=0.01)
+    assert fixes[-1]["revs_per_fix"] > 0
+    assert "1 CRC errors" in pipeline.summary()
 
 
-def test_failed_capture_and_degenerate_geometry_are_reported_not_guessed():
-    asm = FixAssembler(SETUP)
-    phi = angles_of([900.0, 100.0, -200.0])
-    asm.add(0.0, LaserAngle(0, phi[0]))
-    asm.add(0.1, LaserAngle(1, None, "no_hit"))
-    fix = asm.add(0.2, LaserAngle(2, phi[2]))
-    assert fix["status"] == "no_hit C" and fix["position_mm"] is None
-    for laser, value in enumerate([np.deg2rad(100), np.deg2rad(100), 0.0]):
-        fix = asm.add(1.0, LaserAngle(laser, value))
-    assert fix["status"].startswith("degenerate:") and fix["seq"] == 1
-    assert asm.counts == {"ok": 0, "failed": 2}
+def test_degenerate_geometry_is_a_record_with_null_position():
+    setup = ideal_setup()
+    out = io.StringIO()
+    pipeline = Pipeline(setup, out=out)
+    for frame in ideal_frames_for_angles(setup, np.deg2rad([[100.0, 100.0, 5.0]])):
+        pipeline.feed(0.0, frame)
+    (fix,) = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert fix["status"].startswith("degenerate:") and "behind" in fix["status"]
+    assert fix["position_mm"] is None and fix["std_mm"] is None
+    assert pipeline.records.failed == 1
+
+
+DEADLINE_S = 20.0
+
+
+def laser_cli(*args, **kw):
+    import subprocess
+    import sys
+
+    return subprocess.Popen(
+        [sys.executable, "-m", "theodolite.cli", "laser", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
+
+
+def read_until(fd, predicate, what):
+    import os
+    import select
+    import time
+
+    buf = b""
+    end = time.monotonic() + DEADLINE_S
+    while not predicate(buf):
+        ready, _, _ = select.select([fd], [], [], max(0.0, end - time.monotonic()))
+        if not ready:
+            pytest.fail(f"timed out waiting for {what}")
+        buf += os.read(fd, 4096)
+    return buf
+
+
+def test_track_over_a_pty_with_log_and_tcp_feed_then_replay_reproduces_it(tmp_path):
+    import os
+    import socket
+    import time
+
+    from theodolite.laser.setup import save_setup
+
+    setup = ideal_setup()
+    save_setup(setup, tmp_path / "s.toml")
+    master, slave = os.openpty()
+    wanted = 8
+    proc = laser_cli(
+        "track",
+        "--port",
+        os.ttyname(slave),
+        "--setup",
+        str(tmp_path / "s.toml"),
+        "--fixes",
+        str(wanted),
+        "--log",
+        str(tmp_path / "run.ndjson"),
+        "--serve",
+        "127.0.0.1:0",
+    )
+    try:
+        line = read_until(proc.stderr.fileno(), lambda b: b"\n" in b, "the serve line")
+        host_port = line.decode().split("serving fixes on ")[1].split()[0]
+        host, port = host_port.rsplit(":", 1)
+        read_until(master, lambda b: b.count(b"\xc0") >= 2, "the SET_MODE command")
+        client = socket.create_connection((host, int(port)), timeout=DEADLINE_S)
+        client.setblocking(False)
+        got = b""
+        end = time.monotonic() + DEADLINE_S
+        i = 0
+        while proc.poll() is None and time.monotonic() < end:
+            point = [800.0 + 20 * i, -100.0 + 5 * i, 50.0 - 3 * i]
+            os.write(master, b"".join(ideal_ccpu_frames(setup, [point], seq0=4 * i)))
+            i += 1
+            time.sleep(0.05)
+            try:
+                got += client.recv(65536)
+            except BlockingIOError:
+                pass
+        out, err = proc.communicate(timeout=DEADLINE_S)
+    finally:
+        os.close(master)
+        os.close(slave)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    lines = out.splitlines()
+    assert len(lines) == wanted
+    fixes = [json.loads(x) for x in lines]
+    assert all(f["status"] == "ok" and f["std_mm"] for f in fixes)
+    assert [f["seq"] for f in fixes] == list(range(wanted))
+    xs = [f["position_mm"][0] for f in fixes]
+    np.testing.assert_allclose(xs, 800.0 + 20 * np.arange(wanted), atol=0.01)
+    assert "0 CRC errors" in err
+    served = got.decode().splitlines()
+    assert served and all(s in lines for s in served)  # the feed carries the same lines
+    assert (tmp_path / "run.ndjson").exists()
+    assert not (tmp_path / "run.ndjson.partial").exists()
+    replayed = laser_cli("replay", str(tmp_path / "run.ndjson"))
+    r_out, r_err = replayed.communicate(timeout=DEADLINE_S)
+    assert replayed.returncode == 0, r_err
+    assert r_out.splitlines()[:wanted] == lines
+    assert f"the session logged {wanted} fixes" in r_err
+
+
+def test_track_refuses_a_missing_port_and_replay_a_foreign_file(tmp_path):
+    from theodolite.laser.setup import save_setup
+
+    save_setup(ideal_setup(), tmp_path / "s.toml")
+    proc = laser_cli("track", "--port", str(tmp_path / "nope"), "--setup", str(tmp_path / "s.toml"))
+    _, err = proc.communicate(timeout=DEADLINE_S)
+    assert proc.returncode == 1 and "cannot open" in err and "Traceback" not in err
+    (tmp_path / "x.ndjson").write_text("{}\n")
+    proc = laser_cli("replay", str(tmp_path / "x.ndjson"))
+    _, err = proc.communicate(timeout=DEADLINE_S)
+    assert proc.returncode == 1 and "not a laser session log" in err

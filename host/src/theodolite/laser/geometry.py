@@ -48,6 +48,11 @@ def _first_bad(mask) -> str:
 
 
 def _check_angles(phi_a, phi_c, phi_d, min_angle: float) -> None:
+    gap = np.pi - phi_a - phi_c  # angle between the A and C rays at the receiver
+    fine = (phi_a > min_angle) & (phi_c > min_angle) & (gap >= min_angle)
+    fine &= np.abs(phi_d) < np.pi / 2 - min_angle  # NaN fails every comparison
+    if fine.all():
+        return  # the common case in one pass; the checks below only name the problem
     finite = np.isfinite(phi_a) & np.isfinite(phi_c) & np.isfinite(phi_d)
     if not np.all(finite):
         raise GeometryError(f"angles must be finite numbers{_first_bad(~finite)}")
@@ -58,7 +63,6 @@ def _check_angles(phi_a, phi_c, phi_d, min_angle: float) -> None:
                 f"{name} must lie inside (0, 180) deg, at least {np.rad2deg(min_angle):g} deg "
                 f"from the laser line{_first_bad(bad)}; check the zero offset and direction"
             )
-    gap = np.pi - phi_a - phi_c  # angle between the A and C rays at the receiver
     behind = gap <= 0.0
     if np.any(behind):
         raise GeometryError(
@@ -119,6 +123,11 @@ def jacobian(phi_a, phi_c, phi_d, baseline_mm, *, min_angle_rad: float = MIN_ANG
     y = x cot A - l/2 and z = -x tan D.
     """
     p = triangulate(phi_a, phi_c, phi_d, baseline_mm, min_angle_rad=min_angle_rad)
+    return jacobian_at(p, phi_a, phi_c, phi_d, baseline_mm)
+
+
+def jacobian_at(p, phi_a, phi_c, phi_d, baseline_mm):
+    """jacobian() for angles already triangulated (and so checked) to the points p."""
     base = float(baseline_mm)
     x = p[..., 0]
     phi_a, phi_c, phi_d = np.broadcast_arrays(

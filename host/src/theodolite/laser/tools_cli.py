@@ -158,6 +158,7 @@ def register(subparsers) -> None:
     register_calibrate(subparsers)
     register_plan(subparsers)
     register_setup(subparsers)
+    register_track(subparsers)
 
 
 def cmd_calibrate_geometry(args) -> int:
@@ -333,3 +334,179 @@ def register_setup(subparsers) -> None:
     p.add_argument("--init", action="store_true", help="write a new file with defaults")
     p.add_argument("--baseline", type=float, metavar="MM", help="baseline for --init")
     p.set_defaults(handler=cmd_setup)
+
+
+TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
+TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
+
+
+def _view(setup, args):
+    if not (args.plot or args.png):
+        return None
+    from theodolite.laser.live_plot import LiveView
+
+    return LiveView(
+        setup.workspace_min_mm, setup.workspace_max_mm, setup.baseline_mm, interactive=args.plot
+    )
+
+
+def cmd_track(args) -> int:
+    import queue
+    import sys
+    import threading
+    import time
+
+    from theodolite.laser.angles import AngleError, tracking_window
+    from theodolite.laser.frames import CommandEncoder
+    from theodolite.laser.setup import dump_setup, load_setup
+    from theodolite.laser.track import (
+        FixServer,
+        Pipeline,
+        SessionLog,
+        open_port,
+        parse_serve,
+        read_port,
+    )
+
+    setup = load_setup(args.setup)
+    view = _view(setup, args)
+    fixes_q: queue.Queue | None = queue.Queue() if view else None
+    port = open_port(args.port, args.baud)
+    server = log = None
+    commands = CommandEncoder()
+
+    def follow(capture) -> None:  # tracking mode: aim each laser's window at its last pulse
+        if capture.hit:
+            try:
+                lo, hi = tracking_window(capture, setup, TRACK_WINDOW_MARGIN_DEG)
+            except AngleError:
+                return
+            port.write(commands.set_window(capture.laser, lo, hi))
+
+    try:
+        if args.serve:
+            host, number = parse_serve(args.serve)
+            try:
+                server = FixServer(host, number)
+            except OSError as exc:
+                raise TheodoliteError(f"cannot serve on {host}:{number}: {exc.strerror}") from None
+            print(f"serving fixes on {server.address[0]}:{server.address[1]}", file=sys.stderr)
+        if args.log:
+            log = SessionLog(args.log, dump_setup(setup), args.port)
+        pipeline = Pipeline(
+            setup,
+            out=sys.stdout,
+            log=log,
+            server=server,
+            view_queue=fixes_q,
+            on_capture=follow if args.mode == "tracking" else None,
+        )
+        port.write(commands.set_mode(args.mode))
+        stop = threading.Event()
+        reader = threading.Thread(
+            target=read_port, args=(port, pipeline, stop, args.fixes), daemon=True
+        )
+        reader.start()
+        try:
+            if view and args.plot:
+                if args.duration is not None:
+                    timer = threading.Timer(args.duration, stop.set)
+                    timer.daemon = True
+                    timer.start()
+                view.run(fixes_q, stop)  # until stopped or the window is closed
+            else:
+                end = None if args.duration is None else time.monotonic() + args.duration
+                while not stop.wait(0.5):
+                    if view:
+                        view.drain(fixes_q)  # keep the queue short on long sessions
+                    if end is not None and time.monotonic() > end:
+                        break
+        except KeyboardInterrupt:
+            pass
+        stop.set()
+        reader.join(timeout=2.0)
+        print(pipeline.summary(), file=sys.stderr)
+        if pipeline.error:
+            raise TheodoliteError(f"reading {args.port} failed: {pipeline.error}")
+        if view:
+            view.drain(fixes_q)
+            if args.png:
+                view.save_png(args.png)
+    finally:
+        port.close()
+        if server:
+            server.close()
+        if log:
+            log.close()
+    return 0
+
+
+def cmd_replay(args) -> int:
+    import queue
+    import sys
+
+    from theodolite.laser.replay import replay_log
+    from theodolite.laser.setup import load_setup
+
+    setup = load_setup(args.setup) if args.setup else None
+    fixes_q: queue.Queue = queue.Queue()
+    pipeline, logged = replay_log(
+        args.log, setup=setup, out=None if args.quiet else sys.stdout, view_queue=fixes_q
+    )
+    print(
+        f"replayed: {pipeline.summary()}; the session logged {len(logged)} fixes", file=sys.stderr
+    )
+    view = _view(pipeline.records.setup, args)
+    if view:
+        view.drain(fixes_q)
+        if args.png:
+            view.save_png(args.png)
+        if args.plot:
+            view._plt.show()
+    return 0
+
+
+def register_track(subparsers) -> None:
+    p = subparsers.add_parser(
+        "track",
+        help="live fixes from a CCPU as NDJSON, with live view, log and TCP feed",
+        description=(
+            "Read CCPU frames from a serial port (device, pty or pyserial URL), print one "
+            "NDJSON line per fix (t, seq, position_mm, std_mm, status, revs_per_fix). --plot "
+            "opens a live 3D view, --log keeps the raw bytes and fixes for `replay`, --serve "
+            "streams the NDJSON to TCP clients (bare PORT binds to 127.0.0.1). Frame "
+            "statistics (CRC errors, resyncs) are printed on stderr at the end."
+        ),
+    )
+    p.add_argument("--port", required=True, help="serial port or pyserial URL of the CCPU")
+    p.add_argument("--setup", required=True, help="setup TOML")
+    p.add_argument("--baud", type=int, default=TRACK_BAUD, help=f"default {TRACK_BAUD}")
+    p.add_argument(
+        "--mode",
+        choices=("acquisition", "tracking"),
+        default="acquisition",
+        help="CCPU mode to command (tracking aims each laser's window at its last pulse)",
+    )
+    p.add_argument("--plot", action="store_true", help="live 3D view (needs a display)")
+    p.add_argument("--png", help="save the final 3D view with the path trace")
+    p.add_argument("--log", help="session log (NDJSON: raw bytes and fixes); never overwritten")
+    p.add_argument("--serve", metavar="[HOST:]PORT", help="stream NDJSON fixes over TCP")
+    p.add_argument("--fixes", type=int, help="stop after this many fixes")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds")
+    p.set_defaults(handler=cmd_track)
+
+    p = subparsers.add_parser(
+        "replay",
+        help="re-run a session log through the tracking pipeline",
+        description=(
+            "Feed a session log's raw bytes through the same decoder, angles and triangulation "
+            "as `track` and print the fixes as NDJSON. Uses the setup kept in the log unless "
+            "--setup is given (e.g. a calibrated one). Reads interrupted .partial logs too."
+        ),
+    )
+    p.add_argument("log", help="session log written by track --log")
+    p.add_argument("--setup", help="setup TOML to use instead of the log's")
+    p.add_argument("--plot", action="store_true", help="show the 3D view of the session")
+    p.add_argument("--png", help="save the 3D view with the path trace")
+    p.add_argument("--quiet", action="store_true", help="no NDJSON on stdout, only the summary")
+    p.set_defaults(handler=cmd_replay)

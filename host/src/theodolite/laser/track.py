@@ -16,12 +16,13 @@ import socket
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from theodolite.errors import TheodoliteError
+from theodolite.laser.angles import AngleError, FixAssembler
+from theodolite.laser.frames import Capture, CcpuFrameReader, Status
 from theodolite.laser.geometry import GeometryError
 from theodolite.laser.uncertainty import propagate
 
@@ -208,8 +209,10 @@ class SessionLog:
         os.replace(self.partial, self.path)
 
 
-def read_log(path: Path | str):
-    """-> (header, iterator of (t, bytes)) over a session log or an interrupted .partial."""
+def read_log(path: Path | str, fixes: list | None = None):
+    """-> (header, iterator of (t, bytes)) over a session log or an interrupted .partial.
+
+    The logged fixes are appended to `fixes` (if given) as the iterator passes them."""
     path = Path(path)
     try:
         fh = open(path)
@@ -235,88 +238,103 @@ def read_log(path: Path | str):
                     raise TrackError(f"{path}:{number}: not a JSON record") from None
                 if "rx" in record:
                     yield float(record["t"]), bytes.fromhex(record["rx"])
+                elif "fix" in record and fixes is not None:
+                    fixes.append(record["fix"])
 
     return header, chunks()
 
 
-LASER_NAMES = ("A", "C", "D")  # laser index in CCPU frames (protocol/ccpu.toml)
+class FixRecords:
+    """CCPU frames -> one NDJSON-ready record per fix, on top of angles.FixAssembler.
 
-
-@dataclass(frozen=True)
-class LaserAngle:
-    """One laser's result from one capture window, as the angle stage hands it on."""
-
-    laser: int  # 0, 1, 2 = A, C, D
-    phi_rad: float | None  # geometric angle; None when the capture gave no usable angle
-    problem: str | None = None  # why not: "no_hit", "stall", ... (None when phi_rad is set)
-
-
-class FixAssembler:
-    """Collects one angle per laser and turns each complete set into one NDJSON fix record.
-
-    A set completes when every laser has reported since the last fix; a failed capture makes
-    the fix's status name the laser and the problem, with position null, so a controller sees
-    the gap instead of a stale position. Degenerate geometry becomes status "degenerate".
+    The assembler (CCPU issue) makes a fix whenever each laser has a new hit; here each fix
+    gets its first-order std (setup's angle noise), the tool offset, a status and the
+    revolutions it took. Degenerate geometry (or an unusable angle) gives a record with status
+    "degenerate: ..." ("no angle: ...") and position null; captures without a hit are counted
+    and never become a fix.
+    revs_per_fix is the host time between fixes over the motor period the CCPU measured
+    (rev_count encoder steps of span clocks at clk_hz from STATUS); null until both are known.
     """
 
     def __init__(self, setup) -> None:
         self.setup = setup
+        self.assembler = FixAssembler(setup)
         self.sigma_rad = np.deg2rad(setup.angle_noise_deg)
         self.tool = np.asarray(setup.tool_offset_mm)
-        self._latest: dict[int, LaserAngle] = {}
+        self.clk_hz: int | None = None
         self.seq = 0
-        self.counts = {"ok": 0, "failed": 0}
+        self.ok = 0
+        self.failed = 0  # degenerate geometry or no usable angle
+        self._last_t: float | None = None
+        self._period_s: float | None = None
 
-    def add(self, t: float, angle: LaserAngle) -> dict | None:
-        self._latest[angle.laser] = angle
-        if len(self._latest) < len(LASER_NAMES):
+    @property
+    def misses(self) -> int:
+        return self.assembler.misses
+
+    def add(self, t: float, frame) -> dict | None:
+        if isinstance(frame, Status):
+            self.clk_hz = frame.clk_hz or None
             return None
-        fix = self._fix(t)
-        self._latest.clear()
-        return fix
+        self._measure_period(frame)
+        try:
+            fix = self.assembler.add(frame)
+        except GeometryError as exc:
+            return self._record(t, None, f"degenerate: {exc}")
+        except AngleError as exc:
+            return self._record(t, None, f"no angle: {exc}")
+        if fix is None:
+            return None
+        u = propagate(*fix.angles_rad, self.setup.baseline_mm, self.sigma_rad)
+        notes = [f"reflection {c.laser_name}" for c in fix.captures if c.has("REFLECTION")]
+        return self._record(t, u, ", ".join(["ok", *notes]))
 
-    def _fix(self, t: float) -> dict:
-        record = {"t": t, "seq": self.seq, "position_mm": None, "std_mm": None}
+    def _measure_period(self, capture) -> None:
+        spans = [s for s, n in zip(capture.rise_span, capture.pulses, strict=True) if n and s]
+        if self.clk_hz and capture.rev_count and spans:
+            self._period_s = capture.rev_count * float(np.mean(spans)) / self.clk_hz
+
+    def _record(self, t: float, u, status: str) -> dict:
+        revs = None
+        if self._last_t is not None and self._period_s:
+            revs = round((t - self._last_t) / self._period_s, 3)
+        self._last_t = t
+        record = {"t": round(t, 6), "seq": self.seq, "position_mm": None, "std_mm": None}
         self.seq += 1
-        bad = [a for a in self._latest.values() if a.phi_rad is None]
-        if bad:
-            record["status"] = ", ".join(
-                f"{a.problem or 'no angle'} {LASER_NAMES[a.laser]}" for a in bad
-            )
+        if u is not None:
+            record["position_mm"] = [round(v, 4) for v in (u.position_mm + self.tool).tolist()]
+            record["std_mm"] = [round(v, 4) for v in u.std_mm.tolist()]
+            self.ok += 1
         else:
-            phi = [self._latest[i].phi_rad for i in range(3)]
-            try:
-                u = propagate(*phi, self.setup.baseline_mm, self.sigma_rad)
-            except GeometryError as exc:
-                record["status"] = f"degenerate: {exc}"
-            else:
-                record["position_mm"] = [round(v, 4) for v in (u.position_mm + self.tool).tolist()]
-                record["std_mm"] = [round(v, 4) for v in u.std_mm.tolist()]
-                record["status"] = "ok"
-        self.counts["ok" if record["status"] == "ok" else "failed"] += 1
-        record["revs_per_fix"] = None
+            self.failed += 1
+        record["status"] = status
+        record["revs_per_fix"] = revs
         return record
 
 
 class Pipeline:
-    """Bytes in, fixes out: angle stage -> assembler -> stdout, log, TCP feed, live view."""
+    """Bytes in, fixes out: frame reader -> fix records -> stdout, log, TCP feed, live view."""
 
     def __init__(
-        self, stage, assembler: FixAssembler, *, out=None, log=None, server=None, view_queue=None
+        self, setup, *, out=None, log=None, server=None, view_queue=None, on_capture=None
     ) -> None:
-        self.stage = stage
-        self.assembler = assembler
+        self.reader = CcpuFrameReader()
+        self.on_capture = on_capture  # e.g. the tracking-window updater
+        self.records = FixRecords(setup)
         self.out = out
         self.log = log
         self.server = server
         self.view_queue = view_queue
         self.fixes = 0
+        self.error: str | None = None  # set by read_port when the port fails
 
     def feed(self, t: float, data: bytes) -> None:
         if self.log:
             self.log.rx(t, data)
-        for angle in self.stage.feed(data):
-            fix = self.assembler.add(t, angle)
+        for frame in self.reader.feed(data):
+            if self.on_capture is not None and isinstance(frame, Capture):
+                self.on_capture(frame)
+            fix = self.records.add(t, frame)
             if fix is not None:
                 self._emit(fix)
 
@@ -332,3 +350,43 @@ class Pipeline:
             self.server.publish(line.encode())
         if self.view_queue is not None:
             self.view_queue.put_nowait(fix)
+
+    def summary(self) -> str:
+        st = self.reader.stats
+        r = self.records
+        return (
+            f"{r.ok} fixes, {r.failed} failed, {r.misses} captures without a hit; "
+            f"{st.frames} frames, {st.crc_errors} CRC errors, {st.resyncs} resyncs, "
+            f"{st.unknown} unknown, {st.seq_gaps} lost (sequence gaps)"
+        )
+
+
+READ_TIMEOUT_S = 0.05  # pyserial read granularity: how fast the reader notices a stop request
+
+
+def open_port(url: str, baud: int):
+    import serial
+
+    try:
+        return serial.serial_for_url(url, baudrate=baud, timeout=READ_TIMEOUT_S)
+    except (serial.SerialException, OSError, ValueError) as exc:
+        raise TrackError(f"cannot open {url}: {exc}: check the port name") from None
+
+
+def read_port(port, pipeline: Pipeline, stop: threading.Event, max_fixes: int | None) -> None:
+    """The reader loop: every chunk goes into the pipeline the moment it arrives.
+
+    A failing port ends the loop with pipeline.error set, so the caller can report it."""
+    import serial
+
+    try:
+        while not stop.is_set():
+            data = port.read(max(1, port.in_waiting))
+            if data:
+                pipeline.feed(time.time(), data)
+                if max_fixes is not None and pipeline.fixes >= max_fixes:
+                    break
+    except (serial.SerialException, OSError) as exc:
+        pipeline.error = str(exc)
+    finally:
+        stop.set()

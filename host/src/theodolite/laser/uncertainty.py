@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from theodolite.laser.geometry import GeometryError, forward_angles, jacobian, triangulate
+from theodolite.laser.geometry import GeometryError, forward_angles, jacobian_at, triangulate
 
 
 @dataclass(frozen=True)
@@ -46,7 +46,7 @@ def propagate(phi_a, phi_c, phi_d, baseline_mm, sigma_rad) -> Uncertainty:
     """First-order covariance of the fix for independent angle noise sigma_rad (scalar or 3)."""
     sigma = _sigmas(sigma_rad)
     position = triangulate(phi_a, phi_c, phi_d, baseline_mm)
-    jac = jacobian(phi_a, phi_c, phi_d, baseline_mm)
+    jac = jacobian_at(position, phi_a, phi_c, phi_d, baseline_mm)
     cov = np.einsum("...ik,k,...jk->...ij", jac, sigma**2, jac)
     std = np.sqrt(np.einsum("...ii->...i", cov))
     sigma_rms = float(np.sqrt(np.mean(sigma**2)))
