@@ -1,8 +1,12 @@
-# CCPU RTL: lint now; synth and bitstream arrive with the CCPU issue. `make -C fpga help`.
+# CCPU RTL: lint, synthesis reports, the iCEBreaker bitstream and the physics bench.
+# `make -C fpga help`. Vivado (Basys 3) is not used here: see boards/basys3/build.tcl.
 
 RTL := $(wildcard rtl/*.v)
+BUILD := build
+PYTHON ?= ../.venv/bin/python
+NEXTPNR_SEED ?= 1
 
-.PHONY: help lint clean
+.PHONY: help lint synth bitstream bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 10
@@ -11,5 +15,34 @@ lint: ## verilator --lint-only -Wall on every module, zero warnings allowed
 	@for f in $(RTL); do verilator --lint-only -Wall -Irtl $$f || exit 1; done
 	@echo "lint: $(words $(RTL)) modules clean"
 
+$(BUILD):
+	mkdir -p $(BUILD)
+
+$(BUILD)/ice40_synth.log: $(RTL) | $(BUILD)
+	yosys -q -l $@ -p "read_verilog -Irtl $(RTL); synth_ice40 -top ccpu_top; tee -o $(BUILD)/ice40_stat.txt stat"
+
+$(BUILD)/xc7_synth.log: $(RTL) | $(BUILD)
+	yosys -q -l $@ -p "read_verilog -Irtl $(RTL); synth_xilinx -family xc7 -top ccpu_top; tee -o $(BUILD)/xc7_stat.txt stat"
+
+synth: $(BUILD)/ice40_synth.log $(BUILD)/xc7_synth.log ## yosys resource reports: iCE40 and Xilinx 7-series
+	@$(PYTHON) scripts/resources.py synth $(BUILD)
+
+$(BUILD)/icebreaker.json: $(RTL) boards/icebreaker/icebreaker_top.v | $(BUILD)
+	yosys -q -l $(BUILD)/icebreaker_synth.log -p "read_verilog -Irtl $(RTL) boards/icebreaker/icebreaker_top.v; synth_ice40 -top icebreaker_top -json $@"
+
+$(BUILD)/icebreaker.asc: $(BUILD)/icebreaker.json boards/icebreaker/icebreaker.pcf
+	nextpnr-ice40 -q --up5k --package sg48 --freq 48 --seed $(NEXTPNR_SEED) --timing-allow-fail \
+	  --pcf boards/icebreaker/icebreaker.pcf --json $< --asc $@ \
+	  --report $(BUILD)/icebreaker_report.json -l $(BUILD)/icebreaker_pnr.log
+
+$(BUILD)/icebreaker.bin: $(BUILD)/icebreaker.asc
+	icepack $< $@
+
+bitstream: $(BUILD)/icebreaker.bin ## iCEBreaker (UP5K) bitstream: yosys, nextpnr-ice40, icepack; Fmax report
+	@$(PYTHON) scripts/resources.py pnr $(BUILD)
+
+bench: ## the CCPU benchmark (theodolite bench ccpu): revolutions per fix, accuracy, speed
+	$(PYTHON) -m theodolite.cli bench ccpu
+
 clean: ## remove build outputs
-	rm -rf build
+	rm -rf $(BUILD)

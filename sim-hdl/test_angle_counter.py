@@ -71,9 +71,10 @@ async def no_beam_break_within_the_timeout_is_a_stall(dut):
         await tb.pulse("tick_us")
     assert int(dut.stalled.value) == 0
     await tb.pulse("tick_us")
+    await ClockCycles(dut.clk, 2)  # the flag is registered
     assert int(dut.stalled.value) == 1
     await tb.pulse("beam_rise")
-    await ClockCycles(dut.clk, 1)
+    await ClockCycles(dut.clk, 2)
     assert int(dut.stalled.value) == 0
 
 

@@ -29,6 +29,7 @@ module angle_counter #(
     reg                     zeroed_reg = 1'b0;
     reg                     rev_valid_reg = 1'b0;
     reg [AGE_W-1:0]         age_reg = {AGE_W{1'b0}};
+    reg                     stalled_reg = 1'b0;
 
     wire [COUNTER_WIDTH-1:0] delta = step ? (up ? {{COUNTER_WIDTH-1{1'b0}}, 1'b1}
                                                 : {COUNTER_WIDTH{1'b1}})
@@ -38,7 +39,9 @@ module angle_counter #(
     assign rev_count = rev_count_reg;
     assign zeroed = zeroed_reg;
     assign rev_valid = rev_valid_reg;
-    assign stalled = (age_reg >= timeout_us);
+    assign stalled = stalled_reg;
+
+    always @(posedge clk) stalled_reg <= (age_reg >= timeout_us);
 
     always @(posedge clk) begin
         if (rst) begin

@@ -46,7 +46,7 @@ module ccpu_top #(
     localparam integer W = COUNTER_WIDTH;
     localparam integer AI = $clog2(LASERS);
     localparam integer AGE_W = 24;
-    localparam integer TIME_W = 16;
+    localparam integer TIME_W = 12;  // dt/span saturate at 4095 clocks (85 us at 48 MHz)
     localparam integer IN_W = 3 * LASERS + PHOTOS;
     localparam integer US_DIV = CLK_HZ / 1_000_000;
     localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
@@ -105,15 +105,23 @@ module ccpu_top #(
     wire [IN_W-1:0] in_fall;
     /* verilator lint_on UNUSEDSIGNAL */
 
-    input_filter #(.WIDTH(IN_W), .FILTER_W(8)) inputs (
-        .clk(clk), .rst(rst), .min_width(glitch_width),
+    wire [3:0] filter_width = (glitch_width > 8'd15) ? 4'd15 : glitch_width[3:0];
+
+    input_filter #(.WIDTH(IN_W), .FILTER_W(4)) inputs (
+        .clk(clk), .rst(rst), .min_width(filter_width),
         .in_async({photo, beam, enc_b, enc_a}),
         .level(in_level), .rise(in_rise), .fall(in_fall)
     );
 
-    wire [PHOTOS-1:0] pd_rise = in_rise[3*LASERS +: PHOTOS];
-    wire [PHOTOS-1:0] pd_fall = in_fall[3*LASERS +: PHOTOS];
-    wire [LASERS-1:0] beam_rise = in_rise[2*LASERS +: LASERS];
+    // one clock later, in step with the quadrature decoders' registered outputs
+    reg [PHOTOS-1:0] pd_rise = {PHOTOS{1'b0}};
+    reg [PHOTOS-1:0] pd_fall = {PHOTOS{1'b0}};
+    reg [LASERS-1:0] beam_rise = {LASERS{1'b0}};
+    always @(posedge clk) begin
+        pd_rise <= in_rise[3*LASERS +: PHOTOS];
+        pd_fall <= in_fall[3*LASERS +: PHOTOS];
+        beam_rise <= in_rise[2*LASERS +: LASERS];
+    end
 
     // ------------------------------------------------------------ encoders and counters
     wire [LASERS-1:0]   steps;
@@ -207,9 +215,18 @@ module ccpu_top #(
         end
     endgenerate
 
-    assign capture_busy = |pd_busy;
-    assign capture_hit = |pd_hit;
-    assign capture_reflection = |pd_reflection;
+    // registered: the sequencer acts on them a clock later, off the critical path
+    reg capture_busy_reg = 1'b0;
+    reg capture_hit_reg = 1'b0;
+    reg capture_reflection_reg = 1'b0;
+    always @(posedge clk) begin
+        capture_busy_reg <= |pd_busy;
+        capture_hit_reg <= |pd_hit;
+        capture_reflection_reg <= |pd_reflection;
+    end
+    assign capture_busy = capture_busy_reg;
+    assign capture_hit = capture_hit_reg;
+    assign capture_reflection = capture_reflection_reg;
 
     // ------------------------------------------------------------ status bookkeeping
     localparam integer STATUS_W = $clog2(STATUS_PERIOD_US + 1);
@@ -255,10 +272,10 @@ module ccpu_top #(
             if (g < PHOTOS) begin : present
                 assign cap_body[80 + 32*g +: 32] = widen(pd_rise_count[g*W +: W]);
                 assign cap_body[208 + 32*g +: 32] = widen(pd_fall_count[g*W +: W]);
-                assign cap_body[336 + 16*g +: 16] = pd_rise_dt[g*TIME_W +: TIME_W];
-                assign cap_body[400 + 16*g +: 16] = pd_rise_span[g*TIME_W +: TIME_W];
-                assign cap_body[464 + 16*g +: 16] = pd_fall_dt[g*TIME_W +: TIME_W];
-                assign cap_body[528 + 16*g +: 16] = pd_fall_span[g*TIME_W +: TIME_W];
+                assign cap_body[336 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_rise_dt[g*TIME_W +: TIME_W]};
+                assign cap_body[400 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_rise_span[g*TIME_W +: TIME_W]};
+                assign cap_body[464 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_fall_dt[g*TIME_W +: TIME_W]};
+                assign cap_body[528 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_fall_span[g*TIME_W +: TIME_W]};
                 assign cap_body[592 + 8*g +: 8] = {5'd0, pd_pulses[3*g +: 3]};
             end else begin : absent
                 assign cap_body[80 + 32*g +: 32] = 32'd0;
@@ -284,13 +301,49 @@ module ccpu_top #(
     assign stat_body[160 +: 32] = CCPU_SCHEMA_HASH;
     assign stat_body[192 +: 32] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
 
+    // frame bytes by index: 0 is the type, then the body
+    wire [7:0] cap_bytes [0:127];
+    wire [7:0] stat_bytes [0:31];
+    genvar b;
+    generate
+        for (b = 0; b < 128; b = b + 1) begin : capture_byte
+            if (b == 0) begin : type_byte
+                assign cap_bytes[b] = CCPU_CAPTURE_TYPE;
+            end else if (b <= CAP_BYTES) begin : body_byte
+                assign cap_bytes[b] = cap_body[8*(b-1) +: 8];
+            end else begin : unused
+                assign cap_bytes[b] = 8'd0;
+            end
+        end
+        for (b = 0; b < 32; b = b + 1) begin : status_byte
+            if (b == 0) begin : type_byte
+                assign stat_bytes[b] = CCPU_STATUS_TYPE;
+            end else if (b <= STAT_BYTES) begin : body_byte
+                assign stat_bytes[b] = stat_body[8*(b-1) +: 8];
+            end else begin : unused
+                assign stat_bytes[b] = 8'd0;
+            end
+        end
+    endgenerate
+
     wire [6:0] flen = (fstate_reg == F_CAPTURE) ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
-    wire [7:0] fbyte = (fidx_reg == 7'd0)
-                       ? ((fstate_reg == F_CAPTURE) ? CCPU_CAPTURE_TYPE : CCPU_STATUS_TYPE)
-                       : ((fstate_reg == F_CAPTURE) ? cap_body[8*(fidx_reg - 7'd1) +: 8]
-                                                    : stat_body[8*(fidx_reg - 7'd1) +: 8]);
+    wire [7:0] fbyte = (fstate_reg == F_CAPTURE) ? cap_bytes[fidx_reg] : stat_bytes[fidx_reg[4:0]];
     wire       fwriting = (fstate_reg != F_IDLE);
     wire       flast = fwriting && (fidx_reg == flen);
+
+    // the queue's write port, registered to keep the byte multiplexer off the RAM's path
+    reg [6:0] wr_addr_q = 7'd0;
+    reg [7:0] wr_data_q = 8'd0;
+    reg       wr_en_q = 1'b0;
+    reg       wr_commit_q = 1'b0;
+    reg [6:0] wr_len_q = 7'd0;
+    always @(posedge clk) begin
+        wr_addr_q <= fidx_reg;
+        wr_data_q <= fbyte;
+        wr_en_q <= fwriting;
+        wr_commit_q <= flast;
+        wr_len_q <= flen + 7'd1;
+    end
 
     always @(posedge clk) begin
         done_reg <= 1'b0;
@@ -328,7 +381,9 @@ module ccpu_top #(
             case (fstate_reg)
                 F_IDLE: begin
                     fidx_reg <= 7'd0;
-                    if (cap_pending_reg || frame_start) begin
+                    if (wr_commit_q) begin
+                        // the last commit lands this clock: decide on `full` next clock
+                    end else if (cap_pending_reg || frame_start) begin
                         cap_pending_reg <= 1'b0;
                         if (queue_full) begin
                             dropped_reg <= dropped_reg + 8'd1;
@@ -372,8 +427,8 @@ module ccpu_top #(
 
     frame_queue #(.SLOTS(4)) queue (
         .clk(clk), .rst(rst),
-        .wr_addr(fidx_reg), .wr_data(fbyte), .wr_en(fwriting), .wr_commit(flast),
-        .wr_len(flen + 7'd1), .full(queue_full),
+        .wr_addr(wr_addr_q), .wr_data(wr_data_q), .wr_en(wr_en_q), .wr_commit(wr_commit_q),
+        .wr_len(wr_len_q), .full(queue_full),
         .out_data(q_data), .out_valid(q_valid), .out_last(q_last), .out_ready(q_ready)
     );
 

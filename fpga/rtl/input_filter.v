@@ -2,13 +2,13 @@
 `default_nettype none
 
 // Input conditioning for asynchronous inputs: a 2-flip-flop synchroniser per bit, then a glitch
-// filter that passes a new level only after it has held for min_width clocks. Every bit sees the
-// same latency (2 + max(min_width, 1) clocks), so relative edge timing is preserved. The filter
-// works on the whole vector and skips the per-bit work on clocks where no bit is changing,
-// which keeps event-driven simulation fast.
+// filter that passes a new level only after it has held for min_width clocks (at most
+// 2^FILTER_W - 1). Every bit sees the same latency (2 + max(min_width, 1) clocks), so relative
+// edge timing is preserved. The filter works on the whole vector and skips the per-bit work on
+// clocks where no bit is changing, which keeps event-driven simulation fast.
 module input_filter #(
     parameter integer WIDTH = 1,
-    parameter integer FILTER_W = 8
+    parameter integer FILTER_W = 4
 ) (
     input  wire                clk,
     input  wire                rst,
@@ -27,6 +27,7 @@ module input_filter #(
     reg [WIDTH-1:0]    fall_reg = {WIDTH{1'b0}};
     reg [FILTER_W-1:0] held_mem [0:WIDTH-1];  // clocks the new level has held, per bit
     reg                stale_reg = 1'b0;       // some held count may be non-zero
+    reg [FILTER_W-1:0] limit_reg = {FILTER_W{1'b0}};  // accept when held reaches this
 
     wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
 
@@ -42,6 +43,7 @@ module input_filter #(
     always @(posedge clk) begin
         meta_reg <= in_async;
         sync_reg <= meta_reg;
+        limit_reg <= (min_width == 0) ? {FILTER_W{1'b0}} : min_width - 1'b1;
     end
 
     always @(posedge clk) begin
@@ -55,7 +57,7 @@ module input_filter #(
             for (i = 0; i < WIDTH; i = i + 1) begin
                 if (!differs[i]) begin
                     held_mem[i] <= {FILTER_W{1'b0}};
-                end else if (held_mem[i] + 1'b1 >= min_width) begin
+                end else if (held_mem[i] == limit_reg) begin
                     level_reg[i] <= sync_reg[i];
                     rise_reg[i] <= sync_reg[i];
                     fall_reg[i] <= ~sync_reg[i];

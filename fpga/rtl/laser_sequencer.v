@@ -58,10 +58,10 @@ module laser_sequencer #(
     localparam integer W = COUNTER_WIDTH;
     localparam integer AI = $clog2(LASERS);
     localparam [AI-1:0] LAST_LASER = LASERS[AI-1:0] - 1'b1;
-    localparam [2:0] S_IDLE = 3'd0, S_NEXT = 3'd1, S_PICK = 3'd2, S_ON = 3'd3, S_DRAIN = 3'd4,
-                     S_OFF = 3'd5, S_WRITE = 3'd6, S_WATCH = 3'd7;
+    localparam [3:0] S_IDLE = 4'd0, S_NEXT = 4'd1, S_PICK = 4'd2, S_ON = 4'd3, S_DRAIN = 4'd4,
+                     S_OFF = 4'd5, S_WRITE = 4'd6, S_WATCH = 4'd7, S_OPEN = 4'd8;
 
-    reg [2:0]        state_reg = S_IDLE;
+    reg [3:0]        state_reg = S_IDLE;
     reg [AI-1:0]     active_reg = {AI{1'b0}};
     reg [LASERS-1:0] laser_en_reg = {LASERS{1'b0}};
     reg              clear_reg = 1'b0;
@@ -69,8 +69,8 @@ module laser_sequencer #(
     reg              tracking_reg = 1'b0;     // the current window is a tracking window
     reg [7:0]        flags_reg = 8'd0;
     reg [W-1:0]      start_count_reg = {W{1'b0}};
-    reg [W-1:0]      steps_reg = {W{1'b0}};
-    reg [W-1:0]      target_reg = {W{1'b0}};
+    reg [W-1:0]      remaining_reg = {W{1'b0}};  // acquisition: steps left in the window
+    reg              missing_reg = 1'b0;          // tracking: report a window that never came
     reg [15:0]       drain_reg = 16'd0;
     reg [LASERS-1:0] served_reg = {LASERS{1'b0}};  // window already taken this pass
     reg [2*LASERS-1:0] missed_reg = {(2*LASERS){1'b0}};  // beam-breaks since last served
@@ -89,37 +89,41 @@ module laser_sequencer #(
     assign laser_en = laser_en_reg;
     assign active = active_reg;
 
-    // tracking windows: [lo, hi), or wrapping past zero when lo > hi
-    wire [LASERS-1:0] in_window;
+    // tracking windows: [lo, hi), or wrapping past zero when lo > hi. Counts move one step at a
+    // time, so a motor is inside its window from the clock its count equals lo until it
+    // equals hi: two equality tests instead of two magnitude comparisons per laser.
+    reg [LASERS-1:0] in_window = {LASERS{1'b0}};
     genvar g;
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : window
             wire [W-1:0] c = counts[g*W +: W];
-            wire [W-1:0] lo = win_lo[g*W +: W];
-            wire [W-1:0] hi = win_hi[g*W +: W];
-            assign in_window[g] = (lo <= hi) ? (c >= lo && c < hi) : (c >= lo || c < hi);
+            always @(posedge clk) begin
+                if (rst || c == win_hi[g*W +: W]) in_window[g] <= 1'b0;
+                else if (c == win_lo[g*W +: W]) in_window[g] <= 1'b1;
+            end
         end
     endgenerate
 
-    // lowest-numbered laser whose window is open now, and one whose window never came
-    reg          open_found;
-    reg [AI-1:0] open_pick;
-    reg          miss_found;
-    reg [AI-1:0] miss_pick;
+    // lowest-numbered laser whose window is open now, and one whose window never came;
+    // registered (a clock late) to keep the priority logic off the state machine's path
+    reg          open_found = 1'b0;
+    reg [AI-1:0] open_pick = {AI{1'b0}};
+    reg          miss_found = 1'b0;
+    reg [AI-1:0] miss_pick = {AI{1'b0}};
     integer l;
-    always @* begin
-        open_found = 1'b0;
-        open_pick = {AI{1'b0}};
-        miss_found = 1'b0;
-        miss_pick = {AI{1'b0}};
+    always @(posedge clk) begin
+        open_found <= 1'b0;
+        open_pick <= {AI{1'b0}};
+        miss_found <= 1'b0;
+        miss_pick <= {AI{1'b0}};
         for (l = LASERS - 1; l >= 0; l = l - 1) begin
             if (laser_mask[l] && zeroed[l] && !stalled[l] && in_window[l] && !served_reg[l]) begin
-                open_found = 1'b1;
-                open_pick = l[AI-1:0];
+                open_found <= 1'b1;
+                open_pick <= l[AI-1:0];
             end
             if (laser_mask[l] && missed_reg[2*l+1]) begin
-                miss_found = 1'b1;
-                miss_pick = l[AI-1:0];
+                miss_found <= 1'b1;
+                miss_pick <= l[AI-1:0];
             end
         end
     end
@@ -169,8 +173,8 @@ module laser_sequencer #(
                     end else if (zeroed[active_reg]) begin
                         clear_reg <= 1'b1;
                         laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
-                        steps_reg <= {W{1'b0}};
-                        target_reg <= rev_valid[active_reg] ? active_rev : COUNTS_PER_REV[W-1:0];
+                        remaining_reg <= rev_valid[active_reg] ? active_rev
+                                                               : COUNTS_PER_REV[W-1:0];
                         state_reg <= S_ON;
                     end
                     // else: the motor has not passed its beam-break yet; it will, or it stalls
@@ -186,29 +190,36 @@ module laser_sequencer #(
                         active_reg <= open_pick;
                         served_reg[open_pick] <= 1'b1;
                         missed_reg[2*open_pick +: 2] <= 2'd0;
-                        start_count_reg <= counts[open_pick*W +: W];
-                        clear_reg <= 1'b1;
-                        laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << open_pick;
-                        state_reg <= S_ON;
+                        missing_reg <= 1'b0;
+                        state_reg <= S_OPEN;
                     end else if (miss_found) begin
                         active_reg <= miss_pick;
                         missed_reg[2*miss_pick +: 2] <= 2'd0;
-                        start_count_reg <= counts[miss_pick*W +: W];
+                        missing_reg <= 1'b1;
+                        state_reg <= S_OPEN;
+                    end
+                end
+                S_OPEN: begin
+                    // active_reg is settled: its count is the window's start
+                    start_count_reg <= active_count;
+                    clear_reg <= 1'b1;
+                    if (missing_reg) begin
                         flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
-                        clear_reg <= 1'b1;
                         state_reg <= S_OFF;
+                    end else begin
+                        laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
+                        state_reg <= S_ON;
                     end
                 end
                 S_ON: begin
-                    if (active_step) steps_reg <= steps_reg + 1'b1;
+                    if (active_step) remaining_reg <= remaining_reg - 1'b1;
                     if (illegal[active_reg]) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                     drain_reg <= 16'd0;
                     if (active_stalled) begin
                         flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                         state_reg <= S_DRAIN;
                     end else if (tracking_reg ? !in_window[active_reg]
-                                              : (steps_reg + {{(W-1){1'b0}}, active_step}
-                                                 >= target_reg)) begin
+                                              : (remaining_reg == {W{1'b0}})) begin
                         state_reg <= S_DRAIN;
                     end
                 end

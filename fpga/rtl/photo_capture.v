@@ -37,7 +37,7 @@ module photo_capture #(
     reg [TIME_W-1:0]        cur_rise_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        cur_rise_span_reg = {TIME_W{1'b0}};
     reg                     cur_span_wait_reg = 1'b0;
-    reg [15:0]              cur_width_reg = 16'd0;
+    reg [11:0]              cur_width_reg = 12'd0;  // steps, saturating
 
     // the widest whole pulse so far
     reg                     hit_reg = 1'b0;
@@ -50,9 +50,13 @@ module photo_capture #(
     reg [TIME_W-1:0]        fall_span_reg = {TIME_W{1'b0}};
     reg                     rise_span_wait_reg = 1'b0;
     reg                     fall_span_wait_reg = 1'b0;
-    reg [15:0]              width_reg = 16'd0;
+    reg [11:0]              width_reg = 12'd0;
 
-    wire widest = !hit_reg || (cur_width_reg > width_reg);
+    // registered a clock ahead of the fall, so the comparison is off the commit path; a step in
+    // that clock can make the choice between two pulses of nearly equal width one count off
+    reg widest_reg = 1'b1;
+    always @(posedge clk) widest_reg <= !hit_reg || (cur_width_reg > width_reg);
+    wire widest = widest_reg;
     wire closing = pd_fall && open_reg;
 
     assign busy = open_reg || cur_span_wait_reg || rise_span_wait_reg || fall_span_wait_reg;
@@ -76,13 +80,13 @@ module photo_capture #(
             cur_rise_dt_reg <= since_step;
             cur_rise_span_reg <= since_step;
             cur_span_wait_reg <= ~step;
-            cur_width_reg <= 16'd0;
+            cur_width_reg <= 12'd0;
         end else begin
             if (closing) open_reg <= 1'b0;
             if (step) begin
                 if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
                 cur_span_wait_reg <= 1'b0;
-                if (open_reg && cur_width_reg != 16'hFFFF) cur_width_reg <= cur_width_reg + 16'd1;
+                if (open_reg && cur_width_reg != 12'hFFF) cur_width_reg <= cur_width_reg + 12'd1;
             end
         end
     end

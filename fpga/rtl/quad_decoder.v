@@ -4,8 +4,8 @@
 // Quadrature decoder for conditioned encoder channels A and B. 4x mode counts every edge of
 // both channels (5126 lines -> 20504 counts/rev); X2_XOR=1 counts rising edges of A^B, the
 // thesis's XOR doubling (10252 counts/rev). A transition where both channels change in one clock
-// is illegal: it is flagged and not counted. Outputs are combinational so that a step lines up
-// with photodiode edges conditioned through the same input filter.
+// is illegal: it is flagged and not counted. Outputs are registered (one clock after the input
+// changes); ccpu_top delays the photodiode and beam-break edges by the same clock.
 module quad_decoder #(
     parameter integer X2_XOR = 0
 ) (
@@ -20,20 +20,26 @@ module quad_decoder #(
 
     reg a_reg = 1'b0;
     reg b_reg = 1'b0;
-
-    always @(posedge clk) begin
-        a_reg <= a;
-        b_reg <= b;
-    end
+    reg step_reg = 1'b0;
+    reg up_reg = 1'b0;
+    reg illegal_reg = 1'b0;
 
     wire a_changed = a ^ a_reg;
     wire b_changed = b ^ b_reg;
     wire single = a_changed ^ b_changed;
     wire xor_rise = (a ^ b) & ~(a_reg ^ b_reg);
 
-    assign up = a ^ b_reg;
-    assign illegal = a_changed & b_changed & ~rst;
-    assign step = ~rst & (X2_XOR != 0 ? xor_rise & single : single);
+    assign step = step_reg;
+    assign up = up_reg;
+    assign illegal = illegal_reg;
+
+    always @(posedge clk) begin
+        a_reg <= a;
+        b_reg <= b;
+        step_reg <= ~rst & (X2_XOR != 0 ? xor_rise & single : single);
+        up_reg <= a ^ b_reg;
+        illegal_reg <= a_changed & b_changed & ~rst;
+    end
 
 endmodule
 

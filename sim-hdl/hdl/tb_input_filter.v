@@ -6,7 +6,7 @@ module tb_input_filter #(
     parameter integer CLK_HZ = 48_000_000
 ) (
     input  wire       rst,
-    input  wire [7:0] min_width,
+    input  wire [3:0] min_width,
     input  wire [3:0] in_async,
     output wire [3:0] level,
     output wire [3:0] rise,
@@ -17,7 +17,7 @@ module tb_input_filter #(
     initial clk = 1'b0;
     always #(HALF_PERIOD_NS) clk = ~clk;
 
-    input_filter #(.WIDTH(4), .FILTER_W(8)) dut (
+    input_filter #(.WIDTH(4), .FILTER_W(4)) dut (
         .clk(clk), .rst(rst), .min_width(min_width), .in_async(in_async),
         .level(level), .rise(rise), .fall(fall)
     );

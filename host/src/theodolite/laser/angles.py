@@ -23,7 +23,7 @@ from theodolite.laser.geometry import triangulate
 from theodolite.laser.setup import Setup
 
 TWO_PI = 2.0 * math.pi
-SPAN_SATURATED = 0xFFFF  # the CCPU's 16-bit clock counters saturate: no interpolation then
+SPAN_SATURATED = 0x0FFF  # the CCPU's 12-bit clock counters saturate here: no interpolation
 
 
 class AngleError(TheodoliteError):

@@ -171,6 +171,7 @@ class Scene:
     def check_coverage(self) -> None:
         """Raise SceneError unless every laser can reach the receiver."""
         pos = np.asarray(self.config.position_mm, float)
+        where = "(" + ", ".join(f"{v:g}" for v in pos) + ")"
         if pos[0] <= 0.0:
             raise SceneError(
                 f"position x = {pos[0]:g} mm is behind the lasers; the workspace is x > 0"
@@ -179,12 +180,12 @@ class Scene:
             elev = math.degrees(float(laser.elevation_rad(pos)))
             if abs(elev) > self.config.fan_half_deg:
                 raise SceneError(
-                    f"position {tuple(pos)} mm is {abs(elev):.1f} deg out of laser "
+                    f"position {where} mm is {abs(elev):.1f} deg out of laser "
                     f"{laser.name}'s fan (+-{self.config.fan_half_deg:g} deg): outside coverage"
                 )
             if not any(p.laser == i for p in self.pulses()):
                 raise SceneError(
-                    f"no photodiode of the receiver at {tuple(pos)} mm faces laser "
+                    f"no photodiode of the receiver at {where} mm faces laser "
                     f"{laser.name}: outside coverage"
                 )
 

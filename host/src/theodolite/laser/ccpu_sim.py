@@ -1,0 +1,124 @@
+"""Drive the simulated CCPU for the host: the real Verilog in Icarus through cocotb, fed by the
+laser scene model, with the host pipeline in the loop (sim-hdl/ccpu_bench.py).
+
+    result = simulate(SimRequest(position_mm=(1000, 0, 0), mode="tracking", fixes=3))
+
+The simulator's own log goes to a file (sim-hdl/sim_build/.../ccpu_sim.log), not the terminal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from theodolite.errors import TheodoliteError
+from theodolite.laser.scene import Scene, SceneConfig
+from theodolite.paths import REPO_ROOT
+
+SIM_HDL = REPO_ROOT / "sim-hdl"
+DEFAULT_CLOCKS_PER_COUNT = 18  # 20504 x 18 clocks per revolution: 0.00098 deg per clock
+
+
+class SimulationError(TheodoliteError):
+    """The simulation could not run or did not finish."""
+
+
+@dataclass
+class SimRequest:
+    position_mm: tuple = (1000.0, 0.0, 0.0)
+    baseline_mm: float = 400.0
+    noise: str = "none"  # none | typical
+    mode: str = "tracking"  # acquisition | tracking
+    fixes: int = 3
+    seed: int = 1
+    clocks_per_count: int = DEFAULT_CLOCKS_PER_COUNT
+    lines: int = 5126
+    scene: dict = field(default_factory=dict)  # any other SceneConfig field
+
+    def scene_dict(self) -> dict:
+        d = {
+            "position_mm": list(self.position_mm),
+            "baseline_mm": self.baseline_mm,
+            "seed": self.seed,
+            "lines": self.lines,
+            **self.scene,
+        }
+        if self.noise == "typical":
+            d["typical"] = True
+        return d
+
+    def scene_config(self) -> SceneConfig:
+        opts = {k: v for k, v in self.scene_dict().items() if k != "typical"}
+        opts["position_mm"] = tuple(opts["position_mm"])
+        cfg = SceneConfig.typical(**opts) if self.noise == "typical" else SceneConfig(**opts)
+        return cfg
+
+
+def check_request(req: SimRequest) -> None:
+    """Refuse requests the bench cannot run, with a message saying why."""
+    if req.noise not in ("none", "typical"):
+        raise SimulationError(f"--noise must be none or typical, not {req.noise!r}")
+    if req.mode not in ("acquisition", "tracking"):
+        raise SimulationError(f"--mode must be acquisition or tracking, not {req.mode!r}")
+    if req.fixes < 1:
+        raise SimulationError(f"--fixes must be at least 1, got {req.fixes}")
+    if not req.baseline_mm > 0:
+        raise SimulationError(f"--baseline must be a positive length in mm, got {req.baseline_mm}")
+    Scene(req.scene_config()).check_coverage()
+    for tool in ("iverilog", "vvp"):
+        if shutil.which(tool) is None:
+            raise SimulationError(f"{tool} is not installed: run `make deps` (Icarus Verilog)")
+    if not (SIM_HDL / "ccpu_run.py").exists():
+        raise SimulationError(f"{SIM_HDL} is missing: the simulator runs from a source checkout")
+
+
+@contextlib.contextmanager
+def _output_to(path: Path):
+    """Send this process's stdout and stderr (and the simulator's) to `path` for a while."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(path, "w") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+
+
+def simulate(req: SimRequest, log_path: Path | None = None) -> dict:
+    """Run the Verilog bench for `req`; returns the bench's result dictionary."""
+    check_request(req)
+    if str(SIM_HDL) not in sys.path:
+        sys.path.insert(0, str(SIM_HDL))
+    from ccpu_bench import BenchConfig  # noqa: PLC0415 (lives in the checkout's sim-hdl/)
+    from ccpu_run import run  # noqa: PLC0415
+
+    bench = BenchConfig(
+        scene=req.scene_dict(),
+        mode=req.mode,
+        fixes=req.fixes,
+        clocks_per_count=req.clocks_per_count,
+    )
+    if log_path is None:
+        log_path = Path(tempfile.gettempdir()) / "theodolite-ccpu-sim.log"
+    try:
+        with _output_to(log_path):
+            result = run(bench, seed=req.seed)
+    except (AssertionError, RuntimeError, OSError) as exc:
+        raise SimulationError(
+            f"the CCPU simulation failed ({exc}); the simulator log is {log_path}"
+        ) from exc
+    result["log"] = str(log_path)
+    return result
