@@ -350,56 +350,72 @@ def _view(setup, args):
     )
 
 
-def cmd_track(args) -> int:
+def _track_outputs(args, setup, source: str, stack, on_capture=None):
+    """The pipeline with track's outputs (stdout, --serve, --log, view queue) on `stack`."""
     import queue
+    import sys
+
+    from theodolite.laser.setup import dump_setup
+    from theodolite.laser.track import FixServer, Pipeline, SessionLog, parse_serve
+
+    view = _view(setup, args)
+    server = log = None
+    if args.serve:
+        host, number = parse_serve(args.serve)
+        try:
+            server = FixServer(host, number)
+        except OSError as exc:
+            raise TheodoliteError(f"cannot serve on {host}:{number}: {exc.strerror}") from None
+        stack.callback(server.close)
+        print(f"serving fixes on {server.address[0]}:{server.address[1]}", file=sys.stderr)
+    if args.log:
+        log = SessionLog(args.log, dump_setup(setup), source)
+        stack.callback(log.close)
+    pipeline = Pipeline(
+        setup,
+        out=sys.stdout,
+        log=log,
+        server=server,
+        view_queue=queue.Queue() if view else None,
+        on_capture=on_capture,
+    )
+    return pipeline, view
+
+
+def _finish_view(view, pipeline, args) -> None:
+    if view:
+        view.drain(pipeline.view_queue)
+        if args.png:
+            view.save_png(args.png)
+
+
+def cmd_track(args) -> int:
+    import contextlib
     import sys
     import threading
     import time
 
     from theodolite.laser.angles import AngleError, tracking_window
     from theodolite.laser.frames import CommandEncoder
-    from theodolite.laser.setup import dump_setup, load_setup
-    from theodolite.laser.track import (
-        FixServer,
-        Pipeline,
-        SessionLog,
-        open_port,
-        parse_serve,
-        read_port,
-    )
+    from theodolite.laser.setup import load_setup
+    from theodolite.laser.track import open_port, read_port
 
     setup = load_setup(args.setup)
-    view = _view(setup, args)
-    fixes_q: queue.Queue | None = queue.Queue() if view else None
-    port = open_port(args.port, args.baud)
-    server = log = None
     commands = CommandEncoder()
+    with contextlib.ExitStack() as stack:
+        port = open_port(args.port, args.baud)
+        stack.callback(port.close)
 
-    def follow(capture) -> None:  # tracking mode: aim each laser's window at its last pulse
-        if capture.hit:
-            try:
-                lo, hi = tracking_window(capture, setup, TRACK_WINDOW_MARGIN_DEG)
-            except AngleError:
-                return
-            port.write(commands.set_window(capture.laser, lo, hi))
+        def follow(capture) -> None:  # tracking mode: aim the laser's window at its pulses
+            if capture.hit:
+                try:
+                    lo, hi = tracking_window(capture, setup, TRACK_WINDOW_MARGIN_DEG)
+                except AngleError:
+                    return
+                port.write(commands.set_window(capture.laser, lo, hi))
 
-    try:
-        if args.serve:
-            host, number = parse_serve(args.serve)
-            try:
-                server = FixServer(host, number)
-            except OSError as exc:
-                raise TheodoliteError(f"cannot serve on {host}:{number}: {exc.strerror}") from None
-            print(f"serving fixes on {server.address[0]}:{server.address[1]}", file=sys.stderr)
-        if args.log:
-            log = SessionLog(args.log, dump_setup(setup), args.port)
-        pipeline = Pipeline(
-            setup,
-            out=sys.stdout,
-            log=log,
-            server=server,
-            view_queue=fixes_q,
-            on_capture=follow if args.mode == "tracking" else None,
+        pipeline, view = _track_outputs(
+            args, setup, args.port, stack, follow if args.mode == "tracking" else None
         )
         port.write(commands.set_mode(args.mode))
         stop = threading.Event()
@@ -413,12 +429,12 @@ def cmd_track(args) -> int:
                     timer = threading.Timer(args.duration, stop.set)
                     timer.daemon = True
                     timer.start()
-                view.run(fixes_q, stop)  # until stopped or the window is closed
+                view.run(pipeline.view_queue, stop)  # until stopped or the window is closed
             else:
                 end = None if args.duration is None else time.monotonic() + args.duration
                 while not stop.wait(0.5):
                     if view:
-                        view.drain(fixes_q)  # keep the queue short on long sessions
+                        view.drain(pipeline.view_queue)  # keep the queue short
                     if end is not None and time.monotonic() > end:
                         break
         except KeyboardInterrupt:
@@ -428,16 +444,7 @@ def cmd_track(args) -> int:
         print(pipeline.summary(), file=sys.stderr)
         if pipeline.error:
             raise TheodoliteError(f"reading {args.port} failed: {pipeline.error}")
-        if view:
-            view.drain(fixes_q)
-            if args.png:
-                view.save_png(args.png)
-    finally:
-        port.close()
-        if server:
-            server.close()
-        if log:
-            log.close()
+        _finish_view(view, pipeline, args)
     return 0
 
 
