@@ -76,6 +76,8 @@ def test_cli_triangulate_json_has_the_documented_keys():
         (["--angles", "60,60"], "3 comma-separated numbers"),
         (["--angles", "60,x,5"], "3 comma-separated numbers"),
         (["--angles", "0,60,5"], "phi_A"),
+        (["--angles", "60,60,5", "--sigma-deg", "0.1,0.2"], "one std or three"),
+        (["--angles", "60,60,5", "--sigma-deg", "-0.1"], "must be >= 0"),
     ],
 )
 def test_cli_triangulate_bad_input_is_one_line(args, words):
@@ -104,3 +106,22 @@ def test_cli_error_reports_analytic_and_monte_carlo_within_5_percent():
     assert np.array(out["sensitivity_mm_per_deg"]).shape == (3, 3)
     text = laser("error", "--position", "1500,300,-400", "--baseline", "400", "--samples", "5000")
     assert "Monte-Carlo" in text.stdout and "sensitivity" in text.stdout
+
+
+def test_cli_per_laser_sigma_matches_the_library():
+    a, c, d = 60.0, 60.0, 300.0  # a raw D sweep above 270 deg: the point is above the lasers
+    proc = laser(
+        "triangulate",
+        "--baseline",
+        "400",
+        "--angles",
+        f"{a},{c},{d}",
+        "--sigma-deg",
+        "0.02,0.02,0.03",
+        "--json",
+    )
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    want = propagate(*np.deg2rad([a, c, d]), BASELINE, np.deg2rad([0.02, 0.02, 0.03]))
+    np.testing.assert_allclose(out["cov_mm2"], want.cov_mm2)
+    assert out["position_mm"][2] > 0

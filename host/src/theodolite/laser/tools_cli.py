@@ -29,6 +29,18 @@ def parse_floats(text: str, count: int, what: str) -> np.ndarray:
     return values
 
 
+def parse_sigma(text: str, allow_zero: bool) -> np.ndarray:
+    """--sigma-deg: one std for all three angles or S_A,S_C,S_D; returned in radians."""
+    count = len(text.split(","))
+    if count not in (1, 3):
+        raise TheodoliteError(f"--sigma-deg takes one std or three (S_A,S_C,S_D), got {text!r}")
+    values = parse_floats(text, count, "--sigma-deg")
+    if np.any(values < 0) or (not allow_zero and not np.all(values > 0)):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise TheodoliteError(f"--sigma-deg values must be {bound}, got {text!r}")
+    return np.deg2rad(values)
+
+
 def _fmt_vec(v) -> str:
     return "  ".join(f"{x:12.4f}" for x in v)
 
@@ -42,9 +54,8 @@ def cmd_triangulate(args) -> int:
         pos = triangulate(*phi, args.baseline)
         result = {"position_mm": pos.tolist(), "std_mm": None, "cov_mm2": None, "gdop": None}
     else:
-        if args.sigma_deg < 0:
-            raise TheodoliteError("--sigma-deg must be >= 0")
-        result = propagate(*phi, args.baseline, np.deg2rad(args.sigma_deg)).as_json()
+        sigma = parse_sigma(args.sigma_deg, allow_zero=True)
+        result = propagate(*phi, args.baseline, sigma).as_json()
     if args.json:
         print(json.dumps(result))
         return 0
@@ -63,11 +74,9 @@ def cmd_error(args) -> int:
     from theodolite.laser.uncertainty import monte_carlo, propagate_point
 
     point = parse_floats(args.position, 3, "--position")
-    if not args.sigma_deg > 0:
-        raise TheodoliteError("--sigma-deg must be > 0")
     if args.samples < 1000:
         raise TheodoliteError("--samples must be at least 1000 for a meaningful std")
-    sigma = np.deg2rad(args.sigma_deg)
+    sigma = parse_sigma(args.sigma_deg, allow_zero=False)
     analytic = propagate_point(point, args.baseline, sigma)
     mc = monte_carlo(point, args.baseline, sigma, args.samples, np.random.default_rng(args.seed))
     angles = forward_angles(point, args.baseline)
@@ -79,7 +88,7 @@ def cmd_error(args) -> int:
                 {
                     "position_mm": point.tolist(),
                     "angles_deg": np.rad2deg(angles).tolist(),
-                    "sigma_deg": args.sigma_deg,
+                    "sigma_deg": np.rad2deg(sigma).tolist(),
                     "analytic_std_mm": analytic.std_mm.tolist(),
                     "mc_std_mm": mc.std_mm.tolist(),
                     "mc_bias_mm": (mc.mean_mm - point).tolist(),
@@ -93,7 +102,7 @@ def cmd_error(args) -> int:
         return 0
     a, c, d = np.rad2deg(angles)
     print(
-        f"point (mm): {point.tolist()}  baseline {args.baseline:g} mm  sigma {args.sigma_deg:g} deg"
+        f"point (mm): {point.tolist()}  baseline {args.baseline:g} mm  sigma {args.sigma_deg} deg"
     )
     print(f"angles (deg): phi_A {a:.4f}  phi_C {c:.4f}  phi_D {d:.4f}")
     print(f"{'axis':>4}  {'analytic std':>13}  {'Monte-Carlo std':>15}  {'MC/analytic':>11}")
@@ -129,7 +138,9 @@ def register(subparsers) -> None:
     )
     _add_baseline(p)
     p.add_argument("--angles", required=True, metavar="A,C,D", help="phi_A,phi_C,phi_D in deg")
-    p.add_argument("--sigma-deg", type=float, metavar="S", help="angle noise std in deg")
+    p.add_argument(
+        "--sigma-deg", metavar="S", help="angle noise std in deg: one value, or S_A,S_C,S_D"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_triangulate)
 
@@ -146,10 +157,9 @@ def register(subparsers) -> None:
     _add_baseline(p)
     p.add_argument(
         "--sigma-deg",
-        type=float,
-        default=DEFAULT_SIGMA_DEG,
+        default=str(DEFAULT_SIGMA_DEG),
         metavar="S",
-        help=f"angle noise std in deg (default {DEFAULT_SIGMA_DEG}, the thesis's)",
+        help=f"angle noise std in deg, one value or S_A,S_C,S_D (default {DEFAULT_SIGMA_DEG})",
     )
     p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
     p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
@@ -338,6 +348,7 @@ def register_setup(subparsers) -> None:
 
 TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
 TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
+TRACK_STATS_EVERY_S = 10.0  # frame statistics on stderr this often during a session
 
 
 def _view(setup, args):
@@ -432,9 +443,13 @@ def cmd_track(args) -> int:
                 view.run(pipeline.view_queue, stop)  # until stopped or the window is closed
             else:
                 end = None if args.duration is None else time.monotonic() + args.duration
+                shown = time.monotonic()
                 while not stop.wait(0.5):
                     if view:
                         view.drain(pipeline.view_queue)  # keep the queue short
+                    if time.monotonic() - shown > TRACK_STATS_EVERY_S:
+                        print(pipeline.summary(), file=sys.stderr)
+                        shown = time.monotonic()
                     if end is not None and time.monotonic() > end:
                         break
         except KeyboardInterrupt:
