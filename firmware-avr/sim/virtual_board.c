@@ -424,7 +424,8 @@ int main(int argc, char **argv)
             poll_control();
         }
     }
-    uart_pty_stop(&pty);
+    /* No uart_pty_stop(): it can block joining its pty thread once a client has been
+     * connected; exiting the process closes the pty and ends that thread anyway. */
     if (control) {
         unlink(control);
     }
