@@ -33,7 +33,7 @@ SIMAVR_LIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread
 AVR_OBJS := $(FW_SRCS:src/%.c=$(BUILD)/avr/%.o)
 HOST_TESTS := $(patsubst test/%.c,$(BUILD)/host/%,$(wildcard test/*.c))
 
-.PHONY: all firmware host-tests host-lib sim flash size clean help
+.PHONY: all firmware host-tests host-lib sim bench flash size clean help
 
 all: firmware ## build build/mona.elf, .hex, .eep, .map and print the size report
 
@@ -77,6 +77,19 @@ sim: $(BUILD)/virtual_board ## build the simavr harness (the virtual Mona board)
 $(BUILD)/virtual_board: sim/virtual_board.c
 	@mkdir -p $(@D)
 	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS) -lm
+
+BENCH_ELF := $(BUILD)/bench/kernel_cycles.elf
+
+$(BENCH_ELF): bench/kernel_cycles.c $(KERNEL_SRCS) src/bearing.h src/mona_protocol.h
+	@mkdir -p $(@D)
+	$(AVR_CC) $(AVR_CFLAGS) bench/kernel_cycles.c $(KERNEL_SRCS) -Wl,--gc-sections -lm -o $@
+
+$(BUILD)/bench_runner: sim/bench_runner.c
+	@mkdir -p $(@D)
+	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS)
+
+bench: firmware sim host-lib $(BENCH_ELF) $(BUILD)/bench_runner ## cycles, accuracy, size, sampling rate (simavr)
+	@BUILD=$(BUILD) bench/bench.sh
 
 flash: $(BUILD)/$(TARGET).hex ## flash over the bootloader: make flash PORT=/dev/ttyACM0
 	@if [ -z "$(AVRDUDE_PORT)" ]; then \

@@ -58,3 +58,29 @@ def test_platformio_config_is_valid():
     assert "env:megaatmega2560" in proc.stdout
     lines = {" ".join(line.split()) for line in proc.stdout.splitlines()}
     assert {"board = megaatmega2560", "platform = atmelavr", "upload_protocol = wiring"} <= lines
+
+
+@pytest.mark.avr
+def test_bench_prints_its_summary_line(firmware_build):
+    proc = subprocess.run(
+        ["make", "-s", "-C", str(REPO / "firmware-avr"), "bench"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    last = proc.stdout.strip().splitlines()[-1]
+    keys = [kv.split("=")[0] for kv in last.split()]
+    assert keys == [
+        "bearing_cycles",
+        "float_cycles",
+        "naive_cycles",
+        "max_err_deg",
+        "flash_bytes",
+        "ram_bytes",
+        "adc_bound_hz",
+        "achieved_hz",
+    ]
+    values = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in last.split()}
+    assert values["naive_cycles"] > values["float_cycles"] > values["bearing_cycles"] > 0
+    assert 0 < values["achieved_hz"] <= values["adc_bound_hz"]
