@@ -85,3 +85,5 @@ def test_bad_intensities_are_refused(kernel):
         kernel.bearing_batch(np.zeros((3, 5), dtype=int), Weights.defaults())
     with pytest.raises(kernel.KernelError, match="integer counts"):
         kernel.bearing_batch(np.full((1, 8), 0.5), Weights.defaults())
+    with pytest.raises(kernel.KernelError, match=r"0\.\.4095"):
+        kernel.bearing_batch(np.full((1, 8), 5000), Weights.defaults())

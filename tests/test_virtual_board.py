@@ -187,13 +187,15 @@ def test_power_loss_during_a_commit_leaves_old_or_new_weights(board, client, wri
 
 
 def test_reset_at_a_given_cycle(board, client):
-    start = board.cycles()
-    board.reset_after_cycles(16_000_00)  # 0.1 s of AVR time
-    while board.cycles() < start + 16_000_00 + 16_000:
-        pass
+    client.set_weights(WEIGHTS_A)
+    board.reset_after_cycles(8_000_000)  # half a second of AVR time
+    assert board.stats()["resets"] == 0  # not yet
+    deadline = time.monotonic() + 20.0
+    while board.stats()["resets"] == 0 and time.monotonic() < deadline:
+        time.sleep(0.02)
     assert board.stats()["resets"] == 1
     client.handshake()
-    assert client.info().weight_status == "DEFAULTS"
+    assert client.info().weight_status == "SLOT_A"  # rebooted with the stored weights
 
 
 @pytest.mark.parametrize("bearing_deg", [-75.0, -40.0, -12.0, 0.0, 22.0, 47.0, 88.0])

@@ -11,9 +11,10 @@
 #include "mona_protocol.h"
 
 #define BEARING_SENSORS 8u
-#define BEARING_WEIGHT_ONE 16384u   /* eta and lambda are Q2.14: 1.0 */
-#define BEARING_WEIGHT_MAX 32768u   /* 2.0, the upper bound of the paper's weights */
-#define BEARING_S_MAX 4095u         /* intensities are clamped to 12 bits (the ADC gives 10) */
+#define BEARING_WEIGHT_ONE 16384u /* eta and lambda are Q2.14: 1.0 */
+#define BEARING_WEIGHT_MAX 32768u /* 2.0, the upper bound of the paper's weights */
+/* Callers keep intensities to 12 bits (the ADC gives 10), so the int32 sums cannot overflow. */
+#define BEARING_S_MAX 4095u
 #define BEARING_THRESHOLD 8u        /* counts: a sensor below this sees no neighbour */
 #define BEARING_BAM_PER_SENSOR 8192 /* 45 deg in bam16 (65536 per turn) */
 

@@ -20,7 +20,7 @@ from theodolite.protocol.mona_spec import PROTOCOL
 LIBRARY = FIRMWARE_DIR / "build" / "host" / "libbearing.so"
 WEIGHT_SCALE = 16384  # Q2.14: the EEPROM format of eta and lambda
 BAM16_DEG = 360.0 / 65536.0  # one unit of the firmware's bearing
-S_MAX = 4095  # the kernel clamps intensities to 12 bits
+S_MAX = 4095  # BEARING_S_MAX: the kernel's sums stay in int32 up to 12-bit intensities
 NO_NEIGHBOUR = PROTOCOL.enums["bearing_status"]["NO_NEIGHBOUR"]
 WINDOW_CODES = {name: PROTOCOL.enums["window"][name.upper()] for name in WINDOWS}
 
@@ -82,8 +82,8 @@ def bearing_batch_raw(intensities, weights: Weights) -> tuple[np.ndarray, np.nda
     s = np.asarray(intensities)
     if s.ndim != 2 or s.shape[1] != SENSORS:
         raise KernelError(f"intensities must have shape (N, {SENSORS}), got {s.shape}")
-    if s.size and (not np.issubdtype(s.dtype, np.integer) or s.min() < 0 or s.max() > 0xFFFF):
-        raise KernelError("intensities must be integer counts in 0..65535")
+    if s.size and (not np.issubdtype(s.dtype, np.integer) or s.min() < 0 or s.max() > S_MAX):
+        raise KernelError(f"intensities must be integer counts in 0..{S_MAX}")
     s = np.ascontiguousarray(s, dtype=np.uint16)
     n = s.shape[0]
     eta, lam = weight_codes(weights)
