@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import make
 
 from theodolite import __version__
 from theodolite.bearing import eeprom_image, kernel
@@ -27,8 +28,13 @@ WEIGHTS_A = Weights(
 WEIGHTS_B = Weights((0.5,) * 8, (1.5,) * 8, "rotating", robot_id=9)
 
 
+@pytest.fixture(scope="module")
+def kernel_library():
+    make("firmware-avr", "host-lib")
+
+
 @pytest.fixture
-def board(firmware_build, tmp_path):
+def board(firmware_build, kernel_library, tmp_path):
     """A virtual board with its EEPROM in tmp_path/eeprom.bin and an ideal robot."""
     from theodolite.sim.board import VirtualBoard
 
