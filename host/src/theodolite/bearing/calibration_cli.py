@@ -30,6 +30,7 @@ FORMATTER = argparse.ArgumentDefaultsHelpFormatter
 
 def register(subparsers) -> None:
     _register_simulate(subparsers)
+    _register_collect(subparsers)
     _register_calibrate(subparsers)
     _register_evaluate(subparsers)
     _register_layout(subparsers)
@@ -85,6 +86,83 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+# -- collect ---------------------------------------------------------------------------------
+
+
+def _register_collect(subparsers) -> None:
+    p = subparsers.add_parser(
+        "collect",
+        help="guided collection of a dataset from a robot, or from the virtual board (--sim)",
+        description="Walk through a plan: for every (angle, distance) cell ask you to place the "
+        "neighbour (with --sim the virtual board moves its simulated neighbour itself), discard "
+        "one READ_RAW taken across the move, then read the 8 ambient-corrected intensities "
+        "with READ_RAW once per repeat. The file is "
+        "saved after every cell; running the same command again resumes an interrupted file.",
+        formatter_class=FORMATTER,
+    )
+    p.add_argument("--port", help="serial port of the robot (e.g. /dev/ttyACM0)")
+    p.add_argument("--sim", action="store_true", help="start the virtual board and use it")
+    p.add_argument("--robot-seed", type=int, default=0, help="--sim: which simulated robot")
+    p.add_argument("--heterogeneity", type=float, default=1.0, help="--sim: robot spread")
+    p.add_argument("--plan", choices=sorted(plans.PLANS), default="paper", help="measurement plan")
+    p.add_argument("--sets", type=int, default=8, help="READ_RAW measurement sets per sample")
+    p.add_argument("-o", "--output", type=Path, required=True, help="CSV file to write or resume")
+    p.set_defaults(handler=cmd_collect)
+
+
+def _prompt(angle: float, distance: float) -> None:
+    sys.stderr.write(f"\nplace the neighbour at {angle:g} deg, {distance:g} cm, then press Enter ")
+    sys.stderr.flush()
+    if not sys.stdin.readline():
+        raise TheodoliteError("no answer on stdin: stopped; run the same command to resume")
+
+
+def cmd_collect(args) -> int:
+    from contextlib import ExitStack
+
+    from theodolite.bearing.client import MonaClient
+
+    if args.sim == bool(args.port):
+        raise TheodoliteError("give either --port PORT (a robot) or --sim (the virtual board)")
+    if not 1 <= args.sets <= 16:
+        raise TheodoliteError("--sets must be 1..16 (READ_RAW)")
+    plan = plans.get_plan(args.plan)
+    source = f"sim robot_seed={args.robot_seed} heterogeneity={args.heterogeneity:g}"
+    comments = (
+        f"theodolite bearing collect plan={plan.name} sets={args.sets} "
+        f"source={source if args.sim else args.port}",
+    )
+    if args.output.exists():
+        print(f"resuming {args.output}")
+    with ExitStack() as stack:
+        if args.sim:
+            from theodolite.sim.board import VirtualBoard
+
+            board = stack.enter_context(
+                VirtualBoard(robot_seed=args.robot_seed, heterogeneity=args.heterogeneity)
+            )
+            port, place = board.port, board.set_neighbour
+        else:
+            port, place = args.port, _prompt
+        client = stack.enter_context(MonaClient.open(port))
+        client.handshake()
+
+        def place_and_settle(angle: float, distance: float) -> None:
+            place(angle, distance)
+            client.read_raw(args.sets)  # may still hold samples from before the move
+
+        data = ds_mod.collect(
+            plan,
+            args.output,
+            place_and_settle,
+            lambda: client.read_raw(args.sets),
+            Progress("collect"),
+            comments,
+        )
+    print(f"{args.output}: {data.size} of {plan.size} samples ({plan.description})")
+    return 0
+
+
 # -- calibrate -------------------------------------------------------------------------------
 
 
@@ -104,7 +182,12 @@ def _register_calibrate(subparsers) -> None:
     p.add_argument(
         "--mode", choices=sorted(model.MODES), default="eta", help="which weights to fit"
     )
-    p.add_argument("--optimizer", choices=("ga", "lsq", "de"), default="lsq")
+    p.add_argument(
+        "--optimizer",
+        choices=("ga", "lsq", "de"),
+        default="lsq",
+        help="ga: the paper's; lsq: linear start + least squares; de: differential evolution",
+    )
     p.add_argument(
         "--seed", type=int, default=0, help="all randomness (GA, DE, lsq starts, holdout)"
     )
