@@ -173,3 +173,52 @@ def test_track_refuses_a_missing_port_and_replay_a_foreign_file(tmp_path):
     proc = laser_cli("replay", str(tmp_path / "x.ndjson"))
     _, err = proc.communicate(timeout=DEADLINE_S)
     assert proc.returncode == 1 and "not a laser session log" in err
+
+
+def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
+    import os
+
+    from theodolite.laser.angles import tracking_window
+    from theodolite.laser.frames import CcpuFrameReader
+    from theodolite.laser.setup import save_setup
+    from theodolite.protocol import messages
+    from theodolite.protocol.ccpu_spec import PROTOCOL
+    from theodolite.protocol.slip import FrameDecoder
+
+    setup = ideal_setup()
+    save_setup(setup, tmp_path / "s.toml")
+    master, slave = os.openpty()
+    proc = laser_cli(
+        "track",
+        "--port",
+        os.ttyname(slave),
+        "--setup",
+        str(tmp_path / "s.toml"),
+        "--mode",
+        "tracking",
+        "--fixes",
+        "1",
+    )
+    try:
+        sent = read_until(master, lambda b: b.count(b"\xc0") >= 2, "the SET_MODE command")
+        point = [900.0, 100.0, -200.0]
+        frames = ideal_ccpu_frames(setup, [point])
+        os.write(master, b"".join(frames))
+        out, err = proc.communicate(timeout=DEADLINE_S)
+        sent += read_until(master, lambda b: b.count(b"\xc0") >= 6, "three SET_WINDOW commands")
+    finally:
+        os.close(master)
+        os.close(slave)
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    commands = [
+        messages.decode(PROTOCOL, p, "to_device")
+        for p in FrameDecoder(PROTOCOL.max_payload).feed(sent)
+        if isinstance(p, bytes)
+    ]
+    assert commands[0].name == "SET_MODE"
+    assert commands[0].fields["mode"] == PROTOCOL.enums["mode"]["TRACKING"]
+    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:]}
+    captures = [f for f in CcpuFrameReader().feed(b"".join(frames)) if hasattr(f, "laser")]
+    assert windows == {c.laser: tracking_window(c, setup, 2.0) for c in captures}
