@@ -30,7 +30,7 @@ def test_full_loop_on_the_virtual_board(firmware_build, tmp_path, capsys):
     data_csv, weights_json = tmp_path / "robot.csv", tmp_path / "weights.json"
     collect = ["bearing", "collect", "--sim", "--robot-seed", str(ROBOT), "--sets", "1"]
     assert main([*collect, "-o", str(data_csv)]) == 0
-    calibrate = ["bearing", "calibrate", str(data_csv), "--holdout", "0.25", "--engine", "kernel"]
+    calibrate = ["bearing", "calibrate", str(data_csv), "--mode", "eta-lambda", "--holdout", "0.25"]
     assert main([*calibrate, "-o", str(weights_json)]) == 0
     capsys.readouterr()
     weights, meta = load_weights(weights_json)
@@ -66,5 +66,5 @@ def test_full_loop_on_the_virtual_board(firmware_build, tmp_path, capsys):
     # ... and calibration helps on those unseen cells.
     assert main(["bearing", "evaluate", str(held_csv), "--json"]) == 0
     uncalibrated = json.loads(capsys.readouterr().out)
-    assert report["rms_deg"] < 0.8 * uncalibrated["rms_deg"]
+    assert report["rms_deg"] < 0.5 * uncalibrated["rms_deg"]
     assert meta["fitness"]["holdout_rms_deg"] > 0
