@@ -60,3 +60,11 @@ def test_layout_of_a_bad_file_is_one_line_error(tmp_path, capsys):
     assert main(["bearing", "layout", str(path)]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
+
+
+def test_layout_plot_is_a_png(tmp_path, capsys):
+    path, png = tmp_path / "w.json", tmp_path / "layout.png"
+    save_weights(path, paper_weights())
+    assert main(["bearing", "layout", str(path), "--plot", str(png)]) == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert f"plot {png}" in capsys.readouterr().out

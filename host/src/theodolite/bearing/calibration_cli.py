@@ -426,6 +426,7 @@ def _register_layout(subparsers) -> None:
     )
     p.add_argument("weights", type=Path, help="weights JSON")
     p.add_argument("--all", action="store_true", help="all 8 sensors, not just the front window")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="draw it (Fig. 16)")
     p.set_defaults(handler=cmd_layout)
 
 
@@ -435,7 +436,14 @@ def cmd_layout(args) -> int:
     print(
         f"{'sensor':6}  {'psi (deg)':>9}  {'lambda':>7}  {'psi_new (deg)':>13}  {'alpha (deg)':>11}"
     )
-    for m in relayout(weights, sensors):
+    moves = relayout(weights, sensors)
+    for m in moves:
         psi, new, alpha = fmt_deg(m.psi_deg), fmt_deg(m.psi_new_deg), fmt_deg(m.alpha_deg)
         print(f"IR{m.sensor + 1:<4}  {psi:>9}  {m.lam:7.4f}  {new:>13}  {alpha:>11}")
+    if args.plot is not None:
+        from theodolite.bearing import plots
+
+        print(
+            f"plot {plots.sensor_layout(moves, f'sensor layout of {args.weights.name}', args.plot)}"
+        )
     return 0

@@ -92,3 +92,44 @@ def weight_distributions(rep_params: np.ndarray, names: list[str], title: str, p
     ax.set_title(title)
     ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def sensor_layout(moves, title: str, path: Path) -> Path:
+    """The board seen from above with each sensor's nominal and re-laid position (Fig. 16).
+
+    moves: layout.SensorMove list; angles clockwise from IR1 at the top (GUIDE convention).
+    """
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ring = np.linspace(0, 2 * np.pi, 200)
+    ax.plot(np.sin(ring), np.cos(ring), color="0.6")
+    for m in moves:
+        old, new = np.radians(m.psi_deg), np.radians(m.psi_new_deg)
+        ax.plot(np.sin(old), np.cos(old), "o", color="0.5", ms=9)
+        ax.plot(np.sin(new), np.cos(new), "o", color="tab:red", ms=9)
+        ax.annotate(
+            "",
+            (np.sin(new), np.cos(new)),
+            (np.sin(old), np.cos(old)),
+            arrowprops={"arrowstyle": "->", "color": "tab:red"},
+        )
+        ax.text(
+            1.18 * np.sin(old), 1.18 * np.cos(old), f"IR{m.sensor + 1}", ha="center", va="center"
+        )
+        ax.text(
+            0.72 * np.sin(new),
+            0.72 * np.cos(new),
+            f"{m.psi_new_deg:.1f}",
+            ha="center",
+            va="center",
+            fontsize=7,
+            color="tab:red",
+        )
+    ax.plot([], [], "o", color="0.5", label="nominal psi")
+    ax.plot([], [], "o", color="tab:red", label="psi_new = lambda psi (Eq. 6)")
+    ax.legend(loc="lower center", fontsize=8)
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.4, 1.4)
+    ax.set_ylim(-1.4, 1.4)
+    ax.axis("off")
+    ax.set_title(title)
+    return _save(fig, path)
