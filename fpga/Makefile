@@ -5,6 +5,10 @@ RTL := $(wildcard rtl/*.v)
 BUILD := build
 PYTHON ?= ../.venv/bin/python
 NEXTPNR_SEED ?= 1
+# iCEBreaker clock in MHz: 48, or 24 (a build that meets timing, see docs/ccpu.md)
+PLL_MHZ ?= 48
+ICE_DEFS := $(if $(filter 24,$(PLL_MHZ)),-DPLL_24MHZ,)
+ICE := $(BUILD)/icebreaker$(PLL_MHZ)
 
 .PHONY: help lint synth bitstream bench clean
 
@@ -27,19 +31,20 @@ $(BUILD)/xc7_synth.log: $(RTL) | $(BUILD)
 synth: $(BUILD)/ice40_synth.log $(BUILD)/xc7_synth.log ## yosys resource reports: iCE40 and Xilinx 7-series
 	@$(PYTHON) scripts/resources.py synth $(BUILD)
 
-$(BUILD)/icebreaker.json: $(RTL) boards/icebreaker/icebreaker_top.v | $(BUILD)
-	yosys -q -l $(BUILD)/icebreaker_synth.log -p "read_verilog -Irtl $(RTL) boards/icebreaker/icebreaker_top.v; synth_ice40 -top icebreaker_top -json $@"
+$(ICE).json: $(RTL) boards/icebreaker/icebreaker_top.v | $(BUILD)
+	yosys -q -l $(ICE)_synth.log -p "read_verilog $(ICE_DEFS) -Irtl $(RTL) boards/icebreaker/icebreaker_top.v; synth_ice40 -top icebreaker_top -json $@"
 
-$(BUILD)/icebreaker.asc: $(BUILD)/icebreaker.json boards/icebreaker/icebreaker.pcf
-	nextpnr-ice40 -q --up5k --package sg48 --freq 48 --seed $(NEXTPNR_SEED) --timing-allow-fail \
+# --timing-allow-fail: the report states the Fmax; resources.py says whether it meets PLL_MHZ
+$(ICE).asc: $(ICE).json boards/icebreaker/icebreaker.pcf
+	nextpnr-ice40 -q --up5k --package sg48 --freq $(PLL_MHZ) --seed $(NEXTPNR_SEED) --timing-allow-fail \
 	  --pcf boards/icebreaker/icebreaker.pcf --json $< --asc $@ \
-	  --report $(BUILD)/icebreaker_report.json -l $(BUILD)/icebreaker_pnr.log
+	  --report $(ICE)_report.json -l $(ICE)_pnr.log
 
-$(BUILD)/icebreaker.bin: $(BUILD)/icebreaker.asc
+$(ICE).bin: $(ICE).asc
 	icepack $< $@
 
-bitstream: $(BUILD)/icebreaker.bin ## iCEBreaker (UP5K) bitstream: yosys, nextpnr-ice40, icepack; Fmax report
-	@$(PYTHON) scripts/resources.py pnr $(BUILD)
+bitstream: $(ICE).bin ## iCEBreaker (UP5K) bitstream (PLL_MHZ=48 or 24): yosys, nextpnr-ice40, icepack; Fmax
+	@$(PYTHON) scripts/resources.py pnr $(ICE)_report.json $(PLL_MHZ)
 
 bench: ## the CCPU benchmark (theodolite bench ccpu): revolutions per fix, accuracy, speed
 	$(PYTHON) -m theodolite.cli bench ccpu

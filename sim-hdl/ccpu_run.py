@@ -27,19 +27,20 @@ CCPU_RTL = [
 
 
 def run(bench: BenchConfig, seed: int = 1) -> dict:
+    """One run in its own directory (events.txt, results), so runs in parallel never mix."""
     params = bench.hdl_parameters()
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as fh:
-        json.dump(asdict(bench), fh)
-        config_path = fh.name
-    try:
-        run_bench("tb_ccpu_top", CCPU_RTL, "ccpu_e2e", params, seed, {CONFIG_ENV: config_path})
-    finally:
-        Path(config_path).unlink(missing_ok=True)
-    return json.loads((build_dir(params) / RESULT_FILE).read_text())
-
-
-def build_dir(params: dict[str, int]) -> Path:
-    import hashlib
-
-    tag = hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:10]
-    return BUILD_ROOT / f"tb_ccpu_top-{tag}"
+    BUILD_ROOT.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="ccpu-run-", dir=BUILD_ROOT) as tmp:
+        run_dir = Path(tmp)
+        config_path = run_dir / "bench_config.json"
+        config_path.write_text(json.dumps(asdict(bench)))
+        run_bench(
+            "tb_ccpu_top",
+            CCPU_RTL,
+            "ccpu_e2e",
+            params,
+            seed,
+            {CONFIG_ENV: str(config_path)},
+            test_dir=run_dir,
+        )
+        return json.loads((run_dir / RESULT_FILE).read_text())

@@ -25,8 +25,12 @@ def run_bench(
     parameters: dict[str, int],
     seed: int,
     extra_env: dict[str, str] | None = None,
+    test_dir: Path | None = None,
 ) -> None:
-    """Build sim-hdl/hdl/<toplevel>.v with fpga/rtl/<rtl>, run test_module; fail on any failure."""
+    """Build sim-hdl/hdl/<toplevel>.v with fpga/rtl/<rtl>, run test_module; fail on any failure.
+
+    test_dir (default: the build directory) is where the simulation runs and writes its
+    files; give each run its own when several processes may run the same bench at once."""
     tag = hashlib.sha1(json.dumps(parameters, sort_keys=True).encode()).hexdigest()[:10]
     build_dir = BUILD_ROOT / f"{toplevel}-{tag}"
     runner = get_runner("icarus")
@@ -42,7 +46,7 @@ def run_bench(
         hdl_toplevel=toplevel,
         test_module=test_module,
         build_dir=build_dir,
-        test_dir=build_dir,
+        test_dir=test_dir or build_dir,
         seed=seed,
         extra_env=extra_env or {},
     )

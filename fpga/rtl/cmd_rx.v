@@ -83,22 +83,42 @@ module cmd_rx #(
     wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
 
     // decoded fields of the frame in the buffer
+    localparam [4:0] N_STATUS = CCPU_CMD_STATUS_LEN[4:0] + 5'd4;  // type, seq, body, crc
+    localparam [4:0] N_MODE = CCPU_CMD_SET_MODE_LEN[4:0] + 5'd4;
+    localparam [4:0] N_WINDOW = CCPU_CMD_SET_WINDOW_LEN[4:0] + 5'd4;
+    localparam [4:0] N_CONFIG = CCPU_CMD_SET_CONFIG_LEN[4:0] + 5'd4;
     wire [7:0]  f_type = buf_mem[0];
     wire [7:0]  f_seq = buf_mem[1];
-    wire [31:0] body_len = {27'd0, n_reg} - 32'd4;
     wire [7:0]  b0 = buf_mem[2];
     wire [7:0]  b1 = buf_mem[3];
     wire [31:0] b1_4 = {buf_mem[6], buf_mem[5], buf_mem[4], buf_mem[3]};
     wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
     wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
-    wire frame_good = !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
 
-    wire is_status = f_type == CCPU_CMD_STATUS_TYPE && body_len == CCPU_CMD_STATUS_LEN;
-    wire is_mode = f_type == CCPU_CMD_SET_MODE_TYPE && body_len == CCPU_CMD_SET_MODE_LEN
-                   && b0 <= CCPU_MODE_TRACKING;
-    wire is_window = f_type == CCPU_CMD_SET_WINDOW_TYPE && body_len == CCPU_CMD_SET_WINDOW_LEN
-                     && {24'd0, b0} < LASERS;
-    wire is_config = f_type == CCPU_CMD_SET_CONFIG_TYPE && body_len == CCPU_CMD_SET_CONFIG_LEN;
+    // A frame is decided in two registered steps after its END (the next byte is at least a
+    // UART byte time away): first what it is, then applying it.
+    reg decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
+    reg apply_reg = 1'b0;      // classified: apply or refuse
+    reg good_reg = 1'b0;
+    reg is_status_reg = 1'b0;
+    reg is_mode_reg = 1'b0;
+    reg is_window_reg = 1'b0;
+    reg is_config_reg = 1'b0;
+
+    always @(posedge clk) begin
+        apply_reg <= decide_reg;
+        if (decide_reg) begin
+            good_reg <= !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
+            is_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
+            is_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE
+                           && b0 <= CCPU_MODE_TRACKING;
+            is_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW
+                             && {24'd0, b0} < LASERS;
+            is_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
+        end
+    end
+
+    wire accepted = good_reg && (is_status_reg || is_mode_reg || is_window_reg || is_config_reg);
 
     integer l;
 
@@ -106,6 +126,7 @@ module cmd_rx #(
         status_req_reg <= 1'b0;
         ok_reg <= 1'b0;
         err_reg <= 1'b0;
+        decide_reg <= 1'b0;
         if (rst) begin
             n_reg <= 5'd0;
             esc_reg <= 1'b0;
@@ -115,36 +136,39 @@ module cmd_rx #(
             mask_reg <= {LASERS{1'b1}};
             glitch_reg <= DEFAULT_GLITCH;
             timeout_reg <= DEFAULT_TIMEOUT_US[AGE_W-1:0];
-        end else if (rx_valid) begin
-            if (is_end && !esc_reg) begin
-                // the frame is complete: apply it or refuse it; an empty frame is idle line
-                if (n_reg != 0 || bad_reg) begin
-                    if (frame_good && (is_status || is_mode || is_window || is_config)) begin
-                        ok_reg <= 1'b1;
-                        seq_reg <= f_seq;
-                        status_req_reg <= is_status;
-                        if (is_mode) mode_reg <= b0;
-                        if (is_config) begin
-                            mask_reg <= b0[LASERS-1:0];
-                            glitch_reg <= b1;
-                            timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
-                                           ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+        end else if (apply_reg) begin
+            // the frame decided last clock: apply it or refuse it, then start afresh
+            if (accepted) begin
+                ok_reg <= 1'b1;
+                seq_reg <= f_seq;
+                status_req_reg <= is_status_reg;
+                if (is_mode_reg) mode_reg <= b0;
+                if (is_config_reg) begin
+                    mask_reg <= b0[LASERS-1:0];
+                    glitch_reg <= b1;
+                    timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
+                                   ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+                end
+                if (is_window_reg) begin
+                    for (l = 0; l < LASERS; l = l + 1) begin
+                        if (b0 == l[7:0]) begin
+                            lo_reg[l*W +: W] <= b1_4[W-1:0];
+                            hi_reg[l*W +: W] <= b5_8[W-1:0];
                         end
-                        if (is_window) begin
-                            for (l = 0; l < LASERS; l = l + 1) begin
-                                if (b0 == l[7:0]) begin
-                                    lo_reg[l*W +: W] <= b1_4[W-1:0];
-                                    hi_reg[l*W +: W] <= b5_8[W-1:0];
-                                end
-                            end
-                        end
-                    end else begin
-                        err_reg <= 1'b1;
                     end
                 end
-                n_reg <= 5'd0;
-                bad_reg <= 1'b0;
-                crc_reg <= FRAME_CRC_INIT;
+            end else begin
+                err_reg <= 1'b1;
+            end
+            n_reg <= 5'd0;
+            bad_reg <= 1'b0;
+            crc_reg <= FRAME_CRC_INIT;
+        end else if (rx_valid) begin
+            if (is_end && !esc_reg) begin
+                // the frame is complete; an empty frame is idle line
+                if (n_reg != 0 || bad_reg) begin
+                    decide_reg <= 1'b1;
+                end
             end else if (is_esc && !esc_reg) begin
                 esc_reg <= 1'b1;
             end else begin

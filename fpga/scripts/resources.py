@@ -1,4 +1,5 @@
-"""Summarise the FPGA build reports: `resources.py synth BUILD` or `resources.py pnr BUILD`.
+"""Summarise the FPGA build reports: `resources.py synth BUILD_DIR` or
+`resources.py pnr REPORT_JSON CLOCK_MHZ`.
 
 Prints one line per figure and a machine-readable last line (JSON)."""
 
@@ -40,8 +41,8 @@ def synth(build: Path) -> dict:
     return out
 
 
-def pnr(build: Path) -> dict:
-    report = json.loads((build / "icebreaker_report.json").read_text())
+def pnr(report_path: Path, clock_mhz: float) -> dict:
+    report = json.loads(report_path.read_text())
     util = report["utilization"]
     lcs = util["ICESTORM_LC"]["used"]
     fmax = max(v["achieved"] for v in report["fmax"].values())
@@ -50,18 +51,20 @@ def pnr(build: Path) -> dict:
         "up5k_lc_available": util["ICESTORM_LC"]["available"],
         "up5k_bram": util.get("ICESTORM_RAM", {}).get("used", 0),
         "fmax_mhz": round(fmax, 2),
-        "target_mhz": 48.0,
+        "clock_mhz": clock_mhz,
+        "meets_timing": fmax >= clock_mhz,
     }
+    verdict = "meets timing" if fmax >= clock_mhz else "FAILS timing: do not use this bitstream"
     print(
         f"iCEBreaker UP5K: {lcs} of {out['up5k_lc_available']} logic cells, "
-        f"{out['up5k_bram']} BRAM; Fmax {fmax:.1f} MHz (clock 48 MHz)"
+        f"{out['up5k_bram']} BRAM; Fmax {fmax:.1f} MHz at a {clock_mhz:g} MHz clock: {verdict}"
     )
     return out
 
 
 def main(argv: list[str]) -> int:
-    kind, build = argv[1], Path(argv[2])
-    out = synth(build) if kind == "synth" else pnr(build)
+    kind = argv[1]
+    out = synth(Path(argv[2])) if kind == "synth" else pnr(Path(argv[2]), float(argv[3]))
     print(json.dumps(out))
     return 0
 

@@ -1,7 +1,8 @@
 `timescale 1ns / 1ps
 `default_nettype none
 
-// iCEBreaker (iCE40UP5K-SG48) top: the 12 MHz oscillator through the PLL to 48 MHz, reset
+// iCEBreaker (iCE40UP5K-SG48) top: the 12 MHz oscillator through the PLL to 48 MHz (or to
+// 24 MHz when built with PLL_24MHZ defined: `make bitstream PLL_MHZ=24`), reset
 // held until the PLL locks (and while BTN_N is pressed), the CCPU on the PMOD pins (pin map in
 // icebreaker.pcf) and the FTDI UART.
 module icebreaker_top (
@@ -21,12 +22,19 @@ module icebreaker_top (
     wire clk_48;
     wire locked;
 
-    // 12 MHz * (DIVF + 1) / 2^DIVQ = 12 * 64 / 16 = 48 MHz (icepll -i 12 -o 48)
+`ifdef PLL_24MHZ
+    localparam integer CLK_HZ = 24_000_000;
+    localparam [2:0] DIVQ = 3'b101;  // 12 MHz * 64 / 32 = 24 MHz (icepll -i 12 -o 24)
+`else
+    localparam integer CLK_HZ = 48_000_000;
+    localparam [2:0] DIVQ = 3'b100;  // 12 MHz * 64 / 16 = 48 MHz (icepll -i 12 -o 48)
+`endif
+
     SB_PLL40_PAD #(
         .FEEDBACK_PATH("SIMPLE"),
         .DIVR(4'b0000),
         .DIVF(7'b0111111),
-        .DIVQ(3'b100),
+        .DIVQ(DIVQ),
         .FILTER_RANGE(3'b001)
     ) pll (
         .PACKAGEPIN(CLK),
@@ -43,7 +51,7 @@ module icebreaker_top (
     wire [2:0] motor_ok;
 
     ccpu_top #(
-        .LASERS(3), .PHOTOS(4), .COUNTER_WIDTH(32), .CLK_HZ(48_000_000), .BAUD(1_000_000)
+        .LASERS(3), .PHOTOS(4), .COUNTER_WIDTH(32), .CLK_HZ(CLK_HZ), .BAUD(1_000_000)
     ) ccpu (
         .clk(clk_48), .rst(rst),
         .enc_a(ENC_A), .enc_b(ENC_B), .beam(BEAM), .laser_en(LASER_EN), .photo(PHOTO),
