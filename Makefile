@@ -39,13 +39,11 @@ lint: deps fpga-lint ## ruff, generated-file freshness and Verilog lint
 format: deps ## apply ruff format
 	@$(VENV)/bin/ruff format .
 
-demo: ## the main job on the simulators (not built yet: see README)
-	@echo "error: make demo does not exist yet; it arrives with the demo issue (README, Status)" >&2
-	@exit 1
+demo: deps ## the main job on the simulators, step by step; outputs in demo-out/ (<= 5 min)
+	@$(PY) -m theodolite.demo --out demo-out
 
-bench: ## every benchmark command (not built yet: see README)
-	@echo "error: make bench does not exist yet; it arrives with the demo issue (README, Status)" >&2
-	@exit 1
+bench: deps ## every subsystem's benchmark; bench-out/REPORT.md and report.json
+	@$(PY) -m theodolite.benchreport --out bench-out
 
 clean: ## remove build outputs (keeps .venv)
 	@$(MAKE) --no-print-directory -C firmware-avr clean

@@ -1,0 +1,7 @@
+"""`python -m theodolite.demo [--out DIR] [--quick]`."""
+
+import sys
+
+from theodolite.demo.runner import main
+
+sys.exit(main())

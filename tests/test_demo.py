@@ -1,0 +1,87 @@
+"""The demo pipeline (make demo): a quick bearing-only run asserts what it writes; the full
+demo, CCPU included, is a slow campaign."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from theodolite.demo.steps import Steps
+from theodolite.errors import TheodoliteError
+
+REPO = Path(__file__).resolve().parent.parent
+FITS = ["eta ga", "eta lsq", "eta-lambda ga", "eta-lambda lsq"]
+
+
+def _demo(out: Path, *args: str, timeout: int) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "theodolite.demo", "--out", str(out), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+    )
+
+
+@pytest.mark.host
+def test_failed_step_is_reported_and_its_dependents_skipped(capsys):
+    steps = Steps(3)
+
+    def broken():
+        raise TheodoliteError("no board")
+
+    assert steps.run("start", broken) is None
+    assert steps.run("collect", lambda: 1, needs=("start",)) is None
+    assert steps.run("laser", lambda: 2) == 2
+    status = [(r.name, r.status) for r in steps.records]
+    assert status == [("start", "failed"), ("collect", "skipped"), ("laser", "ok")]
+    err = capsys.readouterr().err
+    assert "FAILED" in err and "no board" in err and "SKIPPED (needs start" in err
+
+
+@pytest.mark.avr
+def test_quick_bearing_demo_writes_tables_and_plots(firmware_build, tmp_path):
+    proc = _demo(tmp_path, "--quick", "--no-laser", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "theodolite demo summary" in proc.stdout
+    bearing = tmp_path / "bearing"
+    tables = json.loads((bearing / "tables_4_6_10.json").read_text())
+    assert list(tables) == ["uncalibrated", *FITS]
+    for row in tables.values():
+        assert row["M"] == 6  # quick held-out plan: 3 angles x 2 distances x 1 repeat
+        assert set(row["mean_error_by_angle"]) == {"-30", "0", "30"}
+        assert row["host_vs_board_max_deg"] == 0.0  # the host kernel is bit-exact
+    assert all(tables[f]["train_rms_deg"] < tables["uncalibrated"]["train_rms_deg"] for f in FITS)
+    layout = json.loads((bearing / "table_9.json").read_text())
+    assert list(layout) == ["eta-lambda ga", "eta-lambda lsq"]
+    for moves in layout.values():
+        assert [m["sensor"] for m in moves] == ["IR1", "IR2", "IR3", "IR7", "IR8"]
+        for m in moves:
+            assert m["alpha_deg"] == pytest.approx(abs(m["lambda"] * m["psi_deg"] - m["psi_deg"]))
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert [s["status"] for s in summary["steps"]] == ["ok"] * 7
+    assert summary["headline"]["persisted_after_reset"] is True
+    for name in ("dataset_paper.csv", "eeprom.bin", "calibration.md", "tables_4_6_10.md"):
+        assert (bearing / name).stat().st_size > 0
+    pngs = sorted(p.name for p in bearing.glob("*.png"))
+    assert "error_vs_distance_uncalibrated.png" in pngs and "fitness_eta_lambda.png" in pngs
+    assert (tmp_path / "summary.md").read_text().startswith("## theodolite demo summary")
+
+
+@pytest.mark.avr
+@pytest.mark.hdl
+@pytest.mark.slow
+def test_full_demo(firmware_build, tmp_path):
+    proc = _demo(tmp_path, timeout=1800)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    path = json.loads((tmp_path / "laser" / "arm_path.json").read_text())
+    assert len(path["points"]) == 27
+    assert path["fixes"] == 27
+    assert (tmp_path / "laser" / "arm_path_3d.png").stat().st_size > 0
+    tables = json.loads((tmp_path / "bearing" / "tables_4_6_10.json").read_text())
+    assert tables["uncalibrated"]["M"] == 150
+    assert tables["eta-lambda lsq"]["rms_deg"] < tables["uncalibrated"]["rms_deg"]
