@@ -103,6 +103,7 @@ class CcpuBench:
         self.statuses: list[Status] = []
         self.fixes = Timeline()
         self._read = 0
+        self.rx_chunks: list[list] = []  # [sim time s, bytes hex]: replayable by `track --sim`
         dut.start.value = 0
         dut.rxd.value = 1
 
@@ -132,6 +133,8 @@ class CcpuBench:
     def poll(self) -> list:
         new = bytes(self.sink.received[self._read :])
         self._read = len(self.sink.received)
+        if new:
+            self.rx_chunks.append([self.now_s(), new.hex()])
         frames = self.reader.feed(new)
         fixes = []
         for frame in frames:
@@ -217,6 +220,7 @@ class CcpuBench:
             "revs_simulated": self.now_s() / self.rev_sim_s,
             "quantisation_deg": 360.0 / (self.cfg.counts_per_rev * self.bench.clocks_per_count),
             "bench": asdict(self.bench),
+            "rx": self.rx_chunks,
         }
 
 

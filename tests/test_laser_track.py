@@ -222,3 +222,32 @@ def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
     windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:]}
     captures = [f for f in CcpuFrameReader().feed(b"".join(frames)) if hasattr(f, "laser")]
     assert windows == {c.laser: tracking_window(c, setup, 2.0) for c in captures}
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        ((), "track needs --port P --setup S (or --sim"),
+        (("--sim", "--port", "loop://"), "--sim brings its own CCPU and setup"),
+        (("--sim", "--position", "1,2"), "--position must be X,Y,Z"),
+    ],
+    ids=["nothing", "sim-and-port", "bad-position"],
+)
+def test_track_source_arguments_are_checked(args, message):
+    proc = laser_cli("track", *args)
+    _, err = proc.communicate(timeout=DEADLINE_S)
+    assert proc.returncode == 1 and message in err and "Traceback" not in err
+
+
+@pytest.mark.hdl
+@pytest.mark.slow
+def test_track_sim_streams_fixes_from_the_verilog_and_logs_them(tmp_path):
+    log = tmp_path / "sim.ndjson"
+    proc = laser_cli("track", "--sim", "--mode", "tracking", "--fixes", "2", "--log", str(log))
+    out, err = proc.communicate(timeout=1800)
+    assert proc.returncode == 0, err
+    fixes = [json.loads(line) for line in out.splitlines()]
+    assert len(fixes) >= 2 and all(f["status"] == "ok" for f in fixes)
+    assert all(abs(f["position_mm"][0] - 1000.0) < 15.0 for f in fixes)  # Eq. 5.3 receiver bias
+    assert fixes[-1]["revs_per_fix"] <= 1.2
+    assert log.exists() and "0 CRC errors" in err

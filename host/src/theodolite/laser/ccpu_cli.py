@@ -12,7 +12,7 @@ from theodolite.laser.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SimRequest, simu
 GROUP = "laser"
 
 
-def _position(text: str) -> tuple[float, float, float]:
+def parse_position(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
     try:
         values = tuple(float(p) for p in parts)
@@ -63,7 +63,7 @@ def register(subparsers) -> None:
 
 def _simulate(args) -> int:
     req = SimRequest(
-        position_mm=_position(args.position),
+        position_mm=parse_position(args.position),
         baseline_mm=args.baseline,
         noise=args.noise,
         mode=args.mode,

@@ -349,6 +349,7 @@ def register_setup(subparsers) -> None:
 TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
 TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
 TRACK_STATS_EVERY_S = 10.0  # frame statistics on stderr this often during a session
+SIM_DEFAULT_FIXES = 2  # --sim without --fixes: enough to show revs_per_fix
 
 
 def _view(setup, args):
@@ -411,6 +412,10 @@ def cmd_track(args) -> int:
     from theodolite.laser.setup import load_setup
     from theodolite.laser.track import open_port, read_port
 
+    if args.sim:
+        return _track_sim(args)
+    if not args.port or not args.setup:
+        raise TheodoliteError("track needs --port P --setup S (or --sim for the simulated CCPU)")
     setup = load_setup(args.setup)
     commands = CommandEncoder()
     with contextlib.ExitStack() as stack:
@@ -463,6 +468,37 @@ def cmd_track(args) -> int:
     return 0
 
 
+def _track_sim(args) -> int:
+    """--sim: run the CCPU Verilog in Icarus (ccpu_sim), then feed the UART bytes it sent, with
+    their simulated times, through the same pipeline as a live port. The bench's own host loop
+    aimed the tracking windows during the run, so this is a recorded session, not a live one."""
+    import contextlib
+    import sys
+
+    from theodolite.laser.ccpu_cli import parse_position
+    from theodolite.laser.ccpu_sim import SimRequest, simulate
+    from theodolite.laser.scene import Scene
+
+    if args.port or args.setup:
+        raise TheodoliteError("--sim brings its own CCPU and setup: drop --port and --setup")
+    req = SimRequest(
+        position_mm=parse_position(args.position),
+        mode=args.mode,
+        fixes=args.fixes or SIM_DEFAULT_FIXES,
+        noise=args.noise,
+    )
+    setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
+    print(f"simulating the CCPU in Icarus: {args.mode}, {req.fixes} fix(es) ...", file=sys.stderr)
+    result = simulate(req)
+    with contextlib.ExitStack() as stack:
+        pipeline, view = _track_outputs(args, setup, "sim", stack)
+        for t, data in result["rx"]:
+            pipeline.feed(t, bytes.fromhex(data))
+        print(pipeline.summary(), file=sys.stderr)
+        _finish_view(view, pipeline, args)
+    return 0 if pipeline.fixes else 1
+
+
 def cmd_replay(args) -> int:
     import queue
     import sys
@@ -500,8 +536,19 @@ def register_track(subparsers) -> None:
             "statistics (CRC errors, resyncs) are printed on stderr at the end."
         ),
     )
-    p.add_argument("--port", required=True, help="serial port or pyserial URL of the CCPU")
-    p.add_argument("--setup", required=True, help="setup TOML")
+    p.add_argument("--port", help="serial port or pyserial URL of the CCPU")
+    p.add_argument("--setup", help="setup TOML (not with --sim)")
+    p.add_argument(
+        "--sim",
+        action="store_true",
+        help="the simulated CCPU (Verilog in Icarus, about 10 s per fix) instead of --port",
+    )
+    p.add_argument(
+        "--position",
+        default="1000,0,0",
+        help="with --sim: receiver centroid X,Y,Z in mm (default 1000,0,0)",
+    )
+    p.add_argument("--noise", choices=("none", "typical"), default="none", help="with --sim")
     p.add_argument("--baud", type=int, default=TRACK_BAUD, help=f"default {TRACK_BAUD}")
     p.add_argument(
         "--mode",
