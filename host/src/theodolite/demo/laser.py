@@ -9,7 +9,9 @@ of `theodolite.laser.ccpu_sim.simulate` (the bench behind `theodolite laser simu
 
 from __future__ import annotations
 
+from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +33,7 @@ class LaserConfig:
     tracking_lines: int = 1024
     tracking_fixes: int = 3
     seed: int = 1
+    jobs: int = 2  # simulator processes at once (the demo's budget is for 2 cores)
 
 
 def arm_path(n: int) -> np.ndarray:
@@ -54,8 +57,38 @@ def _request(cfg: LaserConfig, point, **kw) -> SimRequest:
     )
 
 
-def run_path(cfg: LaserConfig, log) -> dict:
-    path = arm_path(cfg.points)
+def start_tracking(cfg: LaserConfig, pool: Executor, logs: Path) -> Future:
+    """The tracking run, started first: it is the longest, and runs beside the path."""
+    mid = arm_path(cfg.points)[cfg.points // 2]
+    req = _request(
+        cfg,
+        mid,
+        mode="tracking",
+        fixes=cfg.tracking_fixes,
+        lines=cfg.tracking_lines,
+        clocks_per_count=cfg.clocks_per_count,
+    )
+    check_request(req)
+    return pool.submit(simulate, req, logs / "tracking.log")
+
+
+def tracking_result(future: Future, cfg: LaserConfig) -> dict:
+    r = future.result()
+    return {
+        "truth_mm": r["truth"],
+        "revs_per_fix": r["revs_per_fix"],
+        "fix_modes": r["fix_modes"],
+        "mean_error_mm": r["mean_error_mm"],
+        "counts_per_rev": 4 * cfg.tracking_lines,
+        "clocks_per_count": cfg.clocks_per_count,
+        "simulator_log": r["log"],
+    }
+
+
+def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
+    """One acquisition fix at every point. The first run builds the simulator for this
+    parameter set alone; the others then share the build, as many at once as the pool has
+    workers (each run has its own directory, sim-hdl/ccpu_run.py)."""
     requests = [
         _request(
             cfg,
@@ -65,19 +98,34 @@ def run_path(cfg: LaserConfig, log) -> dict:
             lines=cfg.lines,
             clocks_per_count=cfg.clocks_per_count,
         )
-        for p in path
+        for p in arm_path(cfg.points)
     ]
     for req in requests:
         check_request(req)  # every point inside the lasers' coverage before the first run
+    results: dict[int, dict] = {}
+
+    def record(k: int, r: dict) -> None:
+        results[k] = r
+        err = "no fix" if not r["estimates"] else f"error {r['mean_error_mm']:.2f} mm"
+        pos = _fmt(requests[k].position_mm)
+        log(f"  point {k + 1:2}/{len(requests)} at {pos}: {err} ({len(results)} done)")
+
+    record(0, pool.submit(simulate, requests[0], logs / "point-01.log").result())
+    futures = {
+        pool.submit(simulate, req, logs / f"point-{k + 1:02}.log"): k
+        for k, req in enumerate(requests)
+        if k > 0
+    }
+    for fut in as_completed(futures):
+        record(futures[fut], fut.result())
     points = []
     for k, req in enumerate(requests):
-        r = simulate(req)
-        est = r["estimates"][0] if r["estimates"] else None
+        r = results[k]
         points.append(
             {
                 "point": k + 1,
                 "truth_mm": list(req.position_mm),
-                "measured_mm": est,
+                "measured_mm": r["estimates"][0] if r["estimates"] else None,
                 "error_mm": r["mean_error_mm"],
                 "ccpu_error_mm": r["ccpu_mean_error_mm"],
                 "frames": r["frames"],
@@ -85,28 +133,7 @@ def run_path(cfg: LaserConfig, log) -> dict:
                 "wall_s": r["wall_s"],
             }
         )
-        err = "no fix" if est is None else f"error {r['mean_error_mm']:.2f} mm"
-        log(f"  point {k + 1:2}/{len(requests)} at {_fmt(req.position_mm)}: {err}")
     return {"points": points, "quantisation_deg": 360.0 / (4 * cfg.lines * cfg.clocks_per_count)}
-
-
-def run_tracking(cfg: LaserConfig, point) -> dict:
-    req = _request(
-        cfg,
-        point,
-        mode="tracking",
-        fixes=cfg.tracking_fixes,
-        lines=cfg.tracking_lines,
-        clocks_per_count=cfg.clocks_per_count,
-    )
-    r = simulate(req)
-    return {
-        "truth_mm": list(req.position_mm),
-        "revs_per_fix": r["revs_per_fix"],
-        "fix_modes": r["fix_modes"],
-        "mean_error_mm": r["mean_error_mm"],
-        "counts_per_rev": 4 * cfg.tracking_lines,
-    }
 
 
 def _fmt(p) -> str:

@@ -27,6 +27,7 @@ BEARING_STEPS = (
     "bearing tables and plots",
 )
 LASER_STEPS = ("CCPU Verilog along the arm path", "CCPU tracking: revolutions per fix")
+LASER_STEP_COUNT = len(LASER_STEPS) + 1  # and starting the tracking run beside the path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -45,6 +46,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--laser-points", type=int, default=laser.PATH_POINTS, help="points on the arm path"
     )
+    p.add_argument(
+        "--jobs", type=int, default=2, help="CCPU simulations run at once (one per core)"
+    )
 
 
 def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
@@ -52,8 +56,10 @@ def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
         raise TheodoliteError("--heterogeneity must be >= 0")
     if args.laser_points < 1:
         raise TheodoliteError("--laser-points must be at least 1")
+    if args.jobs < 1:
+        raise TheodoliteError("--jobs must be at least 1")
     bcfg = bearing.BearingConfig(robot_seed=args.robot_seed, heterogeneity=args.heterogeneity)
-    lcfg = laser.LaserConfig(points=args.laser_points)
+    lcfg = laser.LaserConfig(points=args.laser_points, jobs=args.jobs)
     if args.quick:
         bcfg.plan = Plan("quick", (-30.0, 0.0, 30.0), (5.0, 10.0, 15.0, 20.0), 2, "quick plan")
         bcfg.heldout = Plan("quick held-out", (-30.0, 0.0, 30.0), (7.5, 17.5), 1, "quick")
@@ -84,7 +90,7 @@ def run(args) -> int:
     (out / "bearing").mkdir(parents=True, exist_ok=True)
     (out / "laser").mkdir(parents=True, exist_ok=True)
     names = (() if args.no_bearing else BEARING_STEPS) + (() if args.no_laser else LASER_STEPS)
-    steps = Steps(len(names))
+    steps = Steps(len(names) + (0 if args.no_laser else LASER_STEP_COUNT - len(LASER_STEPS)))
     headline: dict = {}
     start = time.perf_counter()
     if not args.no_bearing:
@@ -156,32 +162,45 @@ def _bearing(steps: Steps, cfg: bearing.BearingConfig, out: Path, headline: dict
 
 
 def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> None:
+    from concurrent.futures import ProcessPoolExecutor
+
     s = LASER_STEPS
+    logs = out / "simulator-logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    headline["laser_scale"] = f"{4 * cfg.lines} counts/rev x {cfg.clocks_per_count} clocks"
+    headline["tracking_scale"] = (
+        f"{4 * cfg.tracking_lines} counts/rev x {cfg.clocks_per_count} clocks"
+    )
+    with ProcessPoolExecutor(max_workers=cfg.jobs) as pool:
+        tracking_run = steps.run(
+            "start the CCPU tracking run", lambda: laser.start_tracking(cfg, pool, logs)
+        )
 
-    def path():
-        result = laser.run_path(cfg, steps.log)
-        steps.log(laser.path_table(cfg, result, out))
-        laser.path_plot(result, out / "arm_path_3d.png", cfg.baseline_mm)
-        steps.log(f"  plot {out / 'arm_path_3d.png'}")
-        return result
+        def path():
+            result = laser.run_path(cfg, steps.log, pool, logs)
+            steps.log(laser.path_table(cfg, result, out))
+            laser.path_plot(result, out / "arm_path_3d.png", cfg.baseline_mm)
+            steps.log(f"  plot {out / 'arm_path_3d.png'}")
+            return result
 
-    result = steps.run(s[0], path)
-    if result:
-        headline["laser_fixes"] = f"{result['fixes']} of {cfg.points}"
-        headline["laser_mean_error_mm"] = result["mean_error_mm"]
-        headline["laser_max_error_mm"] = result["max_error_mm"]
-        headline["laser_ccpu_mean_error_mm"] = result["ccpu_mean_error_mm"]
+        result = steps.run(s[0], path)
+        if result:
+            headline["laser_fixes"] = f"{result['fixes']} of {cfg.points}"
+            headline["laser_mean_error_mm"] = result["mean_error_mm"]
+            headline["laser_max_error_mm"] = result["max_error_mm"]
+            headline["laser_ccpu_mean_error_mm"] = result["ccpu_mean_error_mm"]
 
-    def tracking():
-        mid = laser.arm_path(cfg.points)[cfg.points // 2]
-        r = laser.run_tracking(cfg, mid)
-        atomic_write_text(out / "tracking.json", json.dumps(r, indent=2) + "\n")
-        if r["revs_per_fix"] is None:
-            raise bearing.DemoError(f"fewer than two tracking fixes came back: {r['fix_modes']}")
-        steps.log(f"  revolutions per fix in tracking: {r['revs_per_fix']:.3f} (target <= 1.2)")
-        return r
+        def tracking():
+            r = laser.tracking_result(tracking_run, cfg)
+            atomic_write_text(out / "tracking.json", json.dumps(r, indent=2) + "\n")
+            if r["revs_per_fix"] is None:
+                raise bearing.DemoError(
+                    f"fewer than two tracking fixes came back: {r['fix_modes']}"
+                )
+            steps.log(f"  revolutions per fix in tracking: {r['revs_per_fix']:.3f} (target <= 1.2)")
+            return r
 
-    r = steps.run(s[1], tracking)
+        r = steps.run(s[1], tracking, needs=("start the CCPU tracking run",))
     if r:
         headline["revs_per_fix_tracking"] = r["revs_per_fix"]
 
@@ -194,15 +213,17 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
     for r in steps.records:
         lines.append(f"| {r.name} | {r.status} | {r.seconds:.1f} | {r.detail} |")
     lines += ["", f"Total {wall:.0f} s. Outputs under `{out}`:", ""]
-    lines += [
-        "- `bearing/`: dataset_paper.csv, weights_*.json, calibration.md, tables_4_6_10.md, "
-        "table_9.md (+ .json), error_vs_distance_*.png, error_spread_*.png, fitness_*.png, "
-        "weights_*.png, eeprom.bin (the board's EEPROM)",
-        "- `laser/`: arm_path.md/.json, arm_path_3d.png, tracking.json",
-        "",
-        "Headline figures:",
-        "",
-    ]
+    if not args.no_bearing:
+        lines.append(
+            "- `bearing/`: dataset_paper.csv, weights_*.json, calibration.md, tables_4_6_10.md, "
+            "table_9.md (+ .json), error_vs_distance_*.png, error_spread_*.png, fitness_*.png, "
+            "weights_*.png, eeprom.bin (the board's EEPROM)"
+        )
+    if not args.no_laser:
+        lines.append(
+            "- `laser/`: arm_path.md/.json, arm_path_3d.png, tracking.json, simulator-logs/"
+        )
+    lines += ["", "Headline figures:", ""]
     rms = headline.get("heldout_rms_deg", {})
     if rms:
         lines.append(
@@ -218,12 +239,15 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
         lines.append(
             f"- arm path: {headline['laser_fixes']} fixes, position error mean "
             f"{headline['laser_mean_error_mm']:.2f} mm, max {headline['laser_max_error_mm']:.2f} "
-            f"mm (CCPU alone vs ideal Eq. 5.3: {headline['laser_ccpu_mean_error_mm']:.2f} mm mean)"
+            f"mm (CCPU alone vs ideal Eq. 5.3: {headline['laser_ccpu_mean_error_mm']:.2f} mm mean;"
+            " the rest is the tetrahedral receiver's own Eq. 5.3 bias, docs/laser-scene-model.md)."
+            f" Simulation scale {headline['laser_scale']}; `theodolite bench ccpu` measures the "
+            "full 20504 counts/rev"
         )
     if headline.get("revs_per_fix_tracking") is not None:
         lines.append(
             f"- revolutions per fix in tracking: {headline['revs_per_fix_tracking']:.3f} "
-            "(thesis machine about 4.5)"
+            f"at {headline['tracking_scale']} (target <= 1.2; thesis machine about 4.5)"
         )
     failed = [r for r in steps.records if r.status != "ok"]
     if failed:
