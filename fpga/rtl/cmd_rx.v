@@ -65,16 +65,7 @@ module cmd_rx #(
     assign cmd_error = err_reg;
     assign last_seq = seq_reg;
 
-    function [15:0] crc_byte(input [15:0] crc, input [7:0] data);
-        integer i;
-        reg [15:0] c;
-        begin
-            c = crc ^ {data, 8'h00};
-            for (i = 0; i < 8; i = i + 1)
-                c = c[15] ? ({c[14:0], 1'b0} ^ FRAME_CRC_POLY) : {c[14:0], 1'b0};
-            crc_byte = c;
-        end
-    endfunction
+    `include "frame_crc.vh"
 
     wire is_end = rx_data == SLIP_END;
     wire is_esc = rx_data == SLIP_ESC;
