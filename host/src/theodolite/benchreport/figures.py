@@ -117,7 +117,9 @@ _PAPER["etalambda"] = "paper 2.8 (training, GA)"
 
 def _quality(f: dict) -> list[Figure]:
     out = []
-    for key in sorted(k for k in f if k.startswith(("heldout_", "between_", "gap_"))):
+    order = {"heldout": 0, "gap": 1, "between": 2}
+    keys = [k for k in f if k.split("_")[0] in order]
+    for key in sorted(keys, key=lambda k: (order[k.split("_")[0]], k)):
         part, _, fit = key.partition("_")
         where = {
             "heldout": "held-out cells RMS",
@@ -192,7 +194,7 @@ CCPU = [
         "position error at 1 m, noise-free",
         "mm",
         ("<=", 0.05),
-        "error of a 0.035 deg quantisation at 1 m: about 0.6 mm",
+        "the thesis's 0.035 deg step is 0.61 mm of arc at 1 m (computed, not measured)",
     ),
     Figure("position_error_mm_typical", "position error, typical noise, tetrahedron", "mm"),
     Figure("ccpu_error_mm_typical", "  of which CCPU (vs ideal Eq. 5.3)", "mm"),
