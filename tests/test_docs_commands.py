@@ -23,6 +23,7 @@ REPO = Path(__file__).resolve().parent.parent
 DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 FENCE = re.compile(r"^```(?P<info>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.M | re.S)
 BLOCK_TIMEOUT_S = 300
+SLOW_BLOCK_TIMEOUT_S = 1200  # full-resolution CCPU simulation, FPGA flows on shared cores
 SKIP_LINKS = {".git", "demo-out", "bench-out"}
 
 
@@ -60,7 +61,8 @@ def _run_document(doc: Path, runnable, tmp_path: Path, request) -> None:
     if any("$PORT" in body for _, body, _ in runnable):
         board = request.getfixturevalue("virtual_board")
         env["PORT"] = board.port
-    for line, body, _ in runnable:
+    for line, body, slow in runnable:
+        limit = SLOW_BLOCK_TIMEOUT_S if slow else BLOCK_TIMEOUT_S
         try:
             proc = subprocess.run(
                 ["bash", "-euo", "pipefail", "-c", body],
@@ -68,11 +70,11 @@ def _run_document(doc: Path, runnable, tmp_path: Path, request) -> None:
                 env=env,
                 capture_output=True,
                 text=True,
-                timeout=BLOCK_TIMEOUT_S,
+                timeout=limit,
                 stdin=subprocess.DEVNULL,
             )
         except subprocess.TimeoutExpired:
-            pytest.fail(f"{doc.name}:{line}: block ran over {BLOCK_TIMEOUT_S} s:\n{body}")
+            pytest.fail(f"{doc.name}:{line}: block ran over {limit} s:\n{body}")
         if proc.returncode != 0:
             tail = (proc.stdout[-1500:] + proc.stderr[-1500:]).strip()
             pytest.fail(
