@@ -26,7 +26,7 @@ CCPU_RTL = [
 ]
 
 
-def run(bench: BenchConfig, seed: int = 1) -> dict:
+def run(bench: BenchConfig, seed: int = 1, simulator: str = "icarus") -> dict:
     """One run in its own directory (events.txt, results), so runs in parallel never mix."""
     params = bench.hdl_parameters()
     BUILD_ROOT.mkdir(parents=True, exist_ok=True)
@@ -42,5 +42,6 @@ def run(bench: BenchConfig, seed: int = 1) -> dict:
             seed,
             {CONFIG_ENV: str(config_path)},
             test_dir=run_dir,
+            simulator=simulator,
         )
         return json.loads((run_dir / RESULT_FILE).read_text())

@@ -89,3 +89,15 @@ def test_corrupt_commands_are_counted_and_ignored():
     r = run(cfg, seed=106)
     assert len(r["estimates"]) == 1
     assert any("COMMAND_ERROR" in f for f in r["status_faults"])
+
+
+@pytest.mark.hdl
+def test_verilator_sends_the_same_bytes_as_icarus():
+    """The fast simulator is only worth using if it runs the same design: every UART byte the
+    CCPU sends, and when, must match Icarus on a run with noise and tracking commands."""
+    cfg = short("tracking", 2, typical=True, position_mm=[950.0, -120.0, 80.0])
+    icarus = run(cfg, seed=107, simulator="icarus")
+    verilator = run(cfg, seed=107, simulator="verilator")
+    assert len(icarus["estimates"]) == 2 and icarus["frames"] > 10
+    assert verilator["rx"] == icarus["rx"]
+    assert verilator["estimates"] == icarus["estimates"]

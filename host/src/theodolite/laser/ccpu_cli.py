@@ -1,5 +1,5 @@
-"""`theodolite laser simulate`: the real CCPU Verilog in Icarus, fed by the laser scene model,
-decoded and triangulated by the host pipeline."""
+"""`theodolite laser simulate`: the real CCPU Verilog in Icarus (or Verilator), fed by the laser
+scene model, decoded and triangulated by the host pipeline."""
 
 from __future__ import annotations
 
@@ -7,7 +7,12 @@ import json
 import sys
 
 from theodolite.errors import TheodoliteError
-from theodolite.laser.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SimRequest, simulate
+from theodolite.laser.ccpu_sim import (
+    DEFAULT_CLOCKS_PER_COUNT,
+    SIMULATORS,
+    SimRequest,
+    simulate,
+)
 
 GROUP = "laser"
 
@@ -33,7 +38,9 @@ def register(subparsers) -> None:
             "Run the CCPU's Verilog under Icarus with the laser scene model driving its inputs "
             "and the host pipeline (frame decoder, Eq. 5.1/5.3 angles, triangulation) in the "
             "loop; print the estimated positions, their error against the truth, revolutions "
-            "per fix and frame/CRC counts. A fix takes some seconds of wall time."
+            "per fix and frame/CRC counts. Under Icarus a tracking fix takes about 10 s of wall "
+            "time; --simulator verilator is about ten times faster after a one-off build of "
+            "about a minute, and gives the same bytes."
         ),
     )
     p.add_argument(
@@ -57,6 +64,12 @@ def register(subparsers) -> None:
         action="store_true",
         help="all photodiodes at the centroid (no Eq. 5.3 receiver bias)",
     )
+    p.add_argument(
+        "--simulator",
+        choices=SIMULATORS,
+        default="icarus",
+        help="icarus (default, the simulator of record) or verilator (fast)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=_simulate)
 
@@ -70,10 +83,12 @@ def _simulate(args) -> int:
         fixes=args.fixes,
         seed=args.seed,
         clocks_per_count=args.clocks_per_count,
+        simulator=args.simulator,
         scene={"receiver_scale": 0.0} if args.point_receiver else {},
     )
     print(
-        f"simulating the CCPU: {args.mode}, {args.fixes} fix(es), noise {args.noise} ...",
+        f"simulating the CCPU in {args.simulator}: {args.mode}, {args.fixes} fix(es), "
+        f"noise {args.noise} ...",
         file=sys.stderr,
     )
     r = simulate(req)

@@ -95,8 +95,9 @@ class Events:
         """Write the HDL wrapper's events.txt: delay since the previous event in ps (scaled)."""
         ps = np.round(self.t_s * time_scale * 1e12).astype(np.int64)
         delay = np.diff(ps, prepend=0)
-        table = np.column_stack([delay, self.index, self.level])
-        np.savetxt(path, table, fmt="%d")
+        table = np.column_stack([delay, self.index, self.level]).ravel().tolist()
+        with open(path, "w") as fh:  # one format call: several times faster than np.savetxt
+            fh.write(("%d %d %d\n" * len(delay)) % tuple(table))
 
 
 @dataclass(frozen=True)

@@ -469,9 +469,10 @@ def cmd_track(args) -> int:
 
 
 def _track_sim(args) -> int:
-    """--sim: run the CCPU Verilog in Icarus (ccpu_sim), then feed the UART bytes it sent, with
-    their simulated times, through the same pipeline as a live port. The bench's own host loop
-    aimed the tracking windows during the run, so this is a recorded session, not a live one."""
+    """--sim: run the CCPU Verilog in Icarus or Verilator (ccpu_sim), then feed the UART bytes
+    it sent, with their simulated times, through the same pipeline as a live port. The bench's
+    own host loop aimed the tracking windows during the run, so this is a recorded session,
+    not a live one."""
     import contextlib
     import sys
 
@@ -486,9 +487,13 @@ def _track_sim(args) -> int:
         mode=args.mode,
         fixes=args.fixes or SIM_DEFAULT_FIXES,
         noise=args.noise,
+        simulator=args.simulator,
     )
     setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
-    print(f"simulating the CCPU in Icarus: {args.mode}, {req.fixes} fix(es) ...", file=sys.stderr)
+    print(
+        f"simulating the CCPU in {args.simulator}: {args.mode}, {req.fixes} fix(es) ...",
+        file=sys.stderr,
+    )
     result = simulate(req)
     with contextlib.ExitStack() as stack:
         pipeline, view = _track_outputs(args, setup, "sim", stack)
@@ -542,6 +547,12 @@ def register_track(subparsers) -> None:
         "--sim",
         action="store_true",
         help="the simulated CCPU (Verilog in Icarus, about 10 s per fix) instead of --port",
+    )
+    p.add_argument(
+        "--simulator",
+        choices=("icarus", "verilator"),
+        default="icarus",
+        help="with --sim: icarus (default) or verilator (about ten times faster)",
     )
     p.add_argument(
         "--position",
