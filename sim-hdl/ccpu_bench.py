@@ -25,6 +25,7 @@ from theodolite.laser.angles import FixAssembler, tracking_window
 from theodolite.laser.frames import Capture, CcpuFrameReader, CommandEncoder, Status
 from theodolite.laser.geometry import triangulate
 from theodolite.laser.scene import Scene, SceneConfig
+from theodolite.protocol.framing_spec import SLIP_END
 
 CONFIG_ENV = "CCPU_BENCH_CONFIG"  # path of a JSON BenchConfig for the `run` test
 RESULT_FILE = "bench_result.json"  # written in the run directory
@@ -76,7 +77,7 @@ def load_config() -> BenchConfig:
 
 @dataclass
 class Timeline:
-    t_s: list = field(default_factory=list)  # sim time of each fix
+    t_s: list = field(default_factory=list)  # sim time of the frame that completed each fix
     positions: list = field(default_factory=list)
     modes: list = field(default_factory=list)
 
@@ -130,21 +131,33 @@ class CcpuBench:
     def now_s(self) -> float:
         return cocotb.utils.get_sim_time("ns") * 1e-9
 
-    def poll(self) -> list:
-        new = bytes(self.sink.received[self._read :])
-        self._read = len(self.sink.received)
-        if new:
-            self.rx_chunks.append([self.now_s(), new.hex()])
-        frames = self.reader.feed(new)
+    def _segments(self, start: int, end: int):
+        """received[start:end] cut after each SLIP END, each piece with the simulated time its
+        last byte's stop bit ended: frame times then do not depend on how often we poll."""
+        data = self.sink.received
+        cut = start
+        for k in range(start, end):
+            if data[k] == SLIP_END or k == end - 1:
+                stop_ns = self.sink.bit_times_ns[k] + 10 * self.sink.bit_ns
+                yield stop_ns * 1e-9, bytes(data[cut : k + 1])
+                cut = k + 1
+
+    def poll(self) -> list[tuple[float, object]]:
+        """Decode what arrived since the last poll; returns (time, fix) for each new fix."""
+        start, end = self._read, len(self.sink.received)
+        self._read = end
+        if end > start:
+            self.rx_chunks.append([self.now_s(), bytes(self.sink.received[start:end]).hex()])
         fixes = []
-        for frame in frames:
-            if isinstance(frame, Status):
-                self.statuses.append(frame)
-                continue
-            self.captures.append((self.now_s(), frame))
-            fix = self.assembler.add(frame)
-            if fix is not None:
-                fixes.append(fix)
+        for t_s, piece in self._segments(start, end):
+            for frame in self.reader.feed(piece):
+                if isinstance(frame, Status):
+                    self.statuses.append(frame)
+                    continue
+                self.captures.append((t_s, frame))
+                fix = self.assembler.add(frame)
+                if fix is not None:
+                    fixes.append((t_s, fix))
         return fixes
 
     async def send(self, data: bytes) -> None:
@@ -167,8 +180,8 @@ class CcpuBench:
         mode = "acquisition"
         while self.now_s() < end_s and in_mode < want:
             await Timer(POLL_REVS * self.rev_sim_s * 1e9, "ns", round_mode="round")
-            for fix in self.poll():
-                self.fixes.t_s.append(self.now_s())
+            for t_s, fix in self.poll():
+                self.fixes.t_s.append(t_s)
                 self.fixes.positions.append(fix.position_mm.tolist())
                 self.fixes.modes.append(mode)
                 if mode == self.bench.mode:

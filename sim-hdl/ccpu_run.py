@@ -1,5 +1,5 @@
 """Run the end-to-end CCPU bench from Python: build tb_ccpu_top for the bench's parameters,
-run ccpu_e2e under Icarus, return the result dictionary."""
+run ccpu_e2e under Icarus or Verilator, return the result dictionary."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from ccpu_bench import CONFIG_ENV, RESULT_FILE, BenchConfig
-from hdl_runner import BUILD_ROOT, run_bench
+from hdl_runner import BUILD_ROOT, build_bench, run_bench
 
 CCPU_RTL = [
     "ccpu_top.v",
@@ -24,6 +24,11 @@ CCPU_RTL = [
     "uart_rx.v",
     "cmd_rx.v",
 ]
+
+
+def build(bench: BenchConfig, simulator: str = "icarus") -> Path:
+    """Build tb_ccpu_top for the bench's parameters; parallel runs then share the build."""
+    return build_bench("tb_ccpu_top", CCPU_RTL, bench.hdl_parameters(), simulator)
 
 
 def run(bench: BenchConfig, seed: int = 1, simulator: str = "icarus") -> dict:

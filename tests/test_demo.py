@@ -72,6 +72,27 @@ def test_quick_bearing_demo_writes_tables_and_plots(firmware_build, tmp_path):
     assert (tmp_path / "summary.md").read_text().startswith("## theodolite demo summary")
 
 
+@pytest.mark.hdl
+def test_quick_laser_demo_tracks_the_path_and_measures_tracking(tmp_path):
+    proc = _demo(tmp_path, "--quick", "--no-bearing", timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    laser = tmp_path / "laser"
+    path = json.loads((laser / "arm_path.json").read_text())
+    assert path["simulator"] == "icarus" and path["fixes"] == 3
+    # quick scale: 1024 counts x 8 clocks, one clock is 0.044 deg, about 0.8 mm at 1 m
+    assert all(p["crc_errors"] == 0 and p["ccpu_error_mm"] < 4.0 for p in path["points"])
+    assert "first_point_rx" not in path  # the cross-check's bytes are not written out
+    tracking = json.loads((laser / "tracking.json").read_text())
+    # one tracking interval at this scale: faster than acquisition's 3; colliding windows
+    # (served next turn) can add part of a revolution. The <= 1.2 target is the bench's.
+    assert tracking["revs_per_fix"] < 2.0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    names = [s["name"] for s in summary["steps"]]
+    assert "Icarus cross-check: the same UART bytes" not in names  # --quick: Icarus alone
+    assert all(s["status"] == "ok" for s in summary["steps"])
+    assert (laser / "arm_path_3d.png").stat().st_size > 0
+
+
 @pytest.mark.avr
 @pytest.mark.hdl
 @pytest.mark.slow
@@ -82,6 +103,11 @@ def test_full_demo(firmware_build, tmp_path):
     assert len(path["points"]) == 27
     assert path["fixes"] == 27
     assert (tmp_path / "laser" / "arm_path_3d.png").stat().st_size > 0
+    assert path["simulator"] == "verilator" and path["scale"].startswith("20504 counts/rev")
+    check = json.loads((tmp_path / "laser" / "cross_check.json").read_text())
+    assert check["same_bytes"] is True and check["bytes"] > 100
+    tracking = json.loads((tmp_path / "laser" / "tracking.json").read_text())
+    assert tracking["counts_per_rev"] == 20504 and tracking["revs_per_fix"] <= 1.2
     tables = json.loads((tmp_path / "bearing" / "tables_4_6_10.json").read_text())
     assert tables["uncalibrated"]["M"] == 150
     assert tables["eta-lambda lsq"]["rms_deg"] < tables["uncalibrated"]["rms_deg"]

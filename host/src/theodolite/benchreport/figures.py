@@ -203,7 +203,21 @@ CCPU = [
     Figure("fmax_mhz", "Fmax, iCEBreaker build (nextpnr)", "MHz", (">=", 60), "clock 48 MHz"),
     Figure("xc7_lut", "7-series LUTs (synth_xilinx)", "LUT"),
     Figure("xc7_ff", "7-series FFs (synth_xilinx)", "FF"),
-    Figure("wall_s_per_fix", "wall seconds per simulated fix", "s", ("<=", 2.0)),
+    Figure(
+        "wall_s_per_fix",
+        "wall seconds per simulated tracking fix",
+        "s",
+        ("<=", 2.0),
+        lambda f: f"simulator {f.get('simulator', 'icarus')}",
+    ),
+    Figure("wall_s_per_fix_acquisition", "  per acquisition fix (3 revolutions)", "s"),
+    Figure(
+        "wall_s_per_fix_icarus",
+        "wall seconds per simulated tracking fix, Icarus",
+        "s",
+        ("<=", 2.0),
+        "the simulator of record, for comparison",
+    ),
     Figure("crc_errors", "CRC errors in the simulated runs", "", ("<=", 0)),
 ]
 

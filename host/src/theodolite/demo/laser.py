@@ -1,14 +1,20 @@
-"""The laser half of the demo: the CCPU Verilog in Icarus along an arm path.
+"""The laser half of the demo: the CCPU Verilog along an arm path, at the full 20504 counts per
+revolution.
 
 The thesis (Section 6.4) stops an unfolding arm at 27 points spread uniformly along its path
 and records one fix at each. Here the receiver takes the same kind of path through the
 workspace: out from the folded position near the lasers to the extended one, swinging
 sideways and sagging as it extends (the tip drop the thesis measures). Each point is one run
 of `theodolite.laser.ccpu_sim.simulate` (the bench behind `theodolite laser simulate`).
+
+The path runs under Verilator, which fits 27 full-scale fixes in the demo's budget; one point
+runs again under Icarus, the simulator of record, and must send the same UART bytes at the
+same times (docs/hdl-simulators.md).
 """
 
 from __future__ import annotations
 
+import time
 from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +22,14 @@ from pathlib import Path
 import numpy as np
 
 from theodolite.demo.tables import write_table
-from theodolite.laser.ccpu_sim import SimRequest, check_request, simulate
+from theodolite.errors import TheodoliteError
+from theodolite.laser.ccpu_sim import (
+    DEFAULT_CLOCKS_PER_COUNT,
+    SimRequest,
+    check_request,
+    simulate,
+)
+from theodolite.laser.ccpu_sim import build as sim_build
 
 PATH_POINTS = 27  # Section 6.4
 
@@ -25,15 +38,23 @@ PATH_POINTS = 27  # Section 6.4
 class LaserConfig:
     points: int = PATH_POINTS
     baseline_mm: float = 400.0
-    # Simulation scale of the path runs: 256 lines (1024 counts/rev) x 8 clocks per count keeps
-    # 27 fixes inside the demo's time budget; `theodolite bench ccpu` runs 20504 x 18.
-    lines: int = 256
-    clocks_per_count: int = 8
-    # The tracking run that measures revolutions per fix (two fixes needed for a rate).
-    tracking_lines: int = 1024
+    # Simulation scale: 5126 lines (20504 counts/rev) x 18 clocks per count, 0.00098 deg per
+    # clock, as `theodolite bench ccpu`; --quick runs a scaled-down revolution in Icarus alone.
+    lines: int = 5126
+    clocks_per_count: int = DEFAULT_CLOCKS_PER_COUNT
+    simulator: str = "verilator"
+    check_simulator: str | None = "icarus"  # runs point 1 again; None: no cross-check
+    # The tracking run that measures revolutions per fix (two fixes needed for a rate);
+    # tracking_lines None: the path's scale (one build). Below 1024 lines the 1 deg window
+    # margin is too few counts to track.
     tracking_fixes: int = 3
+    tracking_lines: int | None = None
     seed: int = 1
     jobs: int = 2  # simulator processes at once (the demo's budget is for 2 cores)
+
+    @property
+    def scale(self) -> str:
+        return f"{4 * self.lines} counts/rev x {self.clocks_per_count} clocks"
 
 
 def arm_path(n: int) -> np.ndarray:
@@ -49,27 +70,50 @@ def arm_path(n: int) -> np.ndarray:
 
 
 def _request(cfg: LaserConfig, point, **kw) -> SimRequest:
+    opts = {
+        "lines": cfg.lines,
+        "clocks_per_count": cfg.clocks_per_count,
+        "simulator": cfg.simulator,
+        **kw,
+    }
     return SimRequest(
         position_mm=tuple(float(v) for v in point),
         baseline_mm=cfg.baseline_mm,
         seed=cfg.seed,
-        **kw,
+        **opts,
     )
 
 
-def start_tracking(cfg: LaserConfig, pool: Executor, logs: Path) -> Future:
-    """The tracking run, started first: it is the longest, and runs beside the path."""
+def _path_request(cfg: LaserConfig, point, **kw) -> SimRequest:
+    return _request(cfg, point, mode="acquisition", fixes=1, **kw)
+
+
+def build(cfg: LaserConfig, logs: Path) -> str:
+    """Build the simulator(s) once, before runs of the same build go in parallel."""
+    first = arm_path(cfg.points)[0]
+    done = []
+    for simulator in (cfg.simulator, cfg.check_simulator):
+        if simulator:
+            start = time.perf_counter()
+            sim_build(
+                _path_request(cfg, first, simulator=simulator), logs / f"build-{simulator}.log"
+            )
+            done.append(f"{simulator} {time.perf_counter() - start:.0f} s")
+    return "built: " + ", ".join(done)
+
+
+def start_side_runs(cfg: LaserConfig, pool: Executor, logs: Path) -> dict[str, Future]:
+    """The tracking run and the cross-check, queued first: they are the longest, and run
+    beside the path."""
     mid = arm_path(cfg.points)[cfg.points // 2]
-    req = _request(
-        cfg,
-        mid,
-        mode="tracking",
-        fixes=cfg.tracking_fixes,
-        lines=cfg.tracking_lines,
-        clocks_per_count=cfg.clocks_per_count,
-    )
+    req = _request(cfg, mid, mode="tracking", fixes=cfg.tracking_fixes)
+    req.lines = cfg.tracking_lines or cfg.lines
     check_request(req)
-    return pool.submit(simulate, req, logs / "tracking.log")
+    runs = {}
+    if cfg.check_simulator:
+        runs["check"] = start_check(cfg, pool, logs)
+    runs["tracking"] = pool.submit(simulate, req, logs / "tracking.log")
+    return runs
 
 
 def tracking_result(future: Future, cfg: LaserConfig) -> dict:
@@ -79,27 +123,19 @@ def tracking_result(future: Future, cfg: LaserConfig) -> dict:
         "revs_per_fix": r["revs_per_fix"],
         "fix_modes": r["fix_modes"],
         "mean_error_mm": r["mean_error_mm"],
-        "counts_per_rev": 4 * cfg.tracking_lines,
+        "counts_per_rev": 4 * (cfg.tracking_lines or cfg.lines),
         "clocks_per_count": cfg.clocks_per_count,
+        "simulator": r["simulator"],
+        "wall_s": r["wall_s"],
+        "revs_simulated": r["revs_simulated"],
         "simulator_log": r["log"],
     }
 
 
 def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
-    """One acquisition fix at every point. The first run builds the simulator for this
-    parameter set alone; the others then share the build, as many at once as the pool has
-    workers (each run has its own directory, sim-hdl/ccpu_run.py)."""
-    requests = [
-        _request(
-            cfg,
-            p,
-            mode="acquisition",
-            fixes=1,
-            lines=cfg.lines,
-            clocks_per_count=cfg.clocks_per_count,
-        )
-        for p in arm_path(cfg.points)
-    ]
+    """One acquisition fix at every point, as many at once as the pool has workers (each run
+    has its own directory, sim-hdl/ccpu_run.py; `build` made the simulator first)."""
+    requests = [_path_request(cfg, p) for p in arm_path(cfg.points)]
     for req in requests:
         check_request(req)  # every point inside the lasers' coverage before the first run
     results: dict[int, dict] = {}
@@ -110,11 +146,9 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
         pos = _fmt(requests[k].position_mm)
         log(f"  point {k + 1:2}/{len(requests)} at {pos}: {err} ({len(results)} done)")
 
-    record(0, pool.submit(simulate, requests[0], logs / "point-01.log").result())
     futures = {
         pool.submit(simulate, req, logs / f"point-{k + 1:02}.log"): k
         for k, req in enumerate(requests)
-        if k > 0
     }
     for fut in as_completed(futures):
         record(futures[fut], fut.result())
@@ -133,7 +167,43 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
                 "wall_s": r["wall_s"],
             }
         )
-    return {"points": points, "quantisation_deg": 360.0 / (4 * cfg.lines * cfg.clocks_per_count)}
+    return {
+        "points": points,
+        "first_point_rx": results[0]["rx"],  # for the cross-check; not written out
+        "simulator": cfg.simulator,
+        "scale": cfg.scale,
+        "quantisation_deg": 360.0 / (4 * cfg.lines * cfg.clocks_per_count),
+    }
+
+
+def start_check(cfg: LaserConfig, pool: Executor, logs: Path) -> Future:
+    """Point 1 of the path again, under the other simulator (started early: it is slow)."""
+    req = _path_request(cfg, arm_path(cfg.points)[0], simulator=cfg.check_simulator)
+    check_request(req)
+    return pool.submit(simulate, req, logs / f"check-{cfg.check_simulator}.log")
+
+
+def check_result(future: Future, cfg: LaserConfig, path: dict) -> dict:
+    """Both simulators must have sent the same bytes at the same simulated times."""
+    other = future.result()
+    rx = path["first_point_rx"]
+    same = other["rx"] == rx
+    result = {
+        "point": 1,
+        "simulators": [cfg.simulator, cfg.check_simulator],
+        "same_bytes": same,
+        "bytes": sum(len(data) // 2 for _, data in rx),
+        "wall_s": {
+            cfg.simulator: path["points"][0]["wall_s"],
+            cfg.check_simulator: other["wall_s"],
+        },
+    }
+    if not same:
+        raise TheodoliteError(
+            f"{cfg.check_simulator} and {cfg.simulator} sent different UART bytes at point 1: "
+            "the design behaves differently under the two simulators"
+        )
+    return result
 
 
 def _fmt(p) -> str:
@@ -160,16 +230,17 @@ def path_table(cfg: LaserConfig, result: dict, out) -> str:
     result["max_error_mm"] = float(np.max(errs)) if errs else None
     ccpu = [p["ccpu_error_mm"] for p in result["points"] if p["ccpu_error_mm"] is not None]
     result["ccpu_mean_error_mm"] = float(np.mean(ccpu)) if ccpu else None
+    data = {k: v for k, v in result.items() if k != "first_point_rx"}
     return write_table(
         out,
         "arm_path",
-        f"CCPU Verilog along a {cfg.points}-point arm path (thesis Section 6.4), one "
-        f"acquisition fix per point, {4 * cfg.lines} counts/rev x {cfg.clocks_per_count} clocks "
+        f"CCPU Verilog ({cfg.simulator}) along a {cfg.points}-point arm path (thesis Section "
+        f"6.4), one acquisition fix per point, {cfg.scale} "
         "(error: against the receiver centroid; CCPU error: against the ideal Eq. 5.3 point of "
         "the same tetrahedral receiver)",
         ["point", "true (mm)", "measured (mm)", "error (mm)", "CCPU error (mm)", "CRC errors"],
         rows,
-        result,
+        data,
     )
 
 

@@ -27,7 +27,8 @@ BEARING_STEPS = (
     "bearing tables and plots",
 )
 LASER_STEPS = ("CCPU Verilog along the arm path", "CCPU tracking: revolutions per fix")
-LASER_STEP_COUNT = len(LASER_STEPS) + 1  # and starting the tracking run beside the path
+LASER_CHECK_STEP = "Icarus cross-check: the same UART bytes"
+LASER_SETUP_STEPS = ("build the CCPU simulator", "start the runs beside the path")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -67,6 +68,9 @@ def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
         bcfg.lsq_starts = 2
         lcfg.points = min(lcfg.points, 3)
         lcfg.tracking_fixes = 2
+        # a scaled-down revolution in Icarus alone: no Verilator build in the quick version
+        lcfg.lines, lcfg.tracking_lines, lcfg.clocks_per_count = 256, 1024, 8
+        lcfg.simulator, lcfg.check_simulator = "icarus", None
     return bcfg, lcfg
 
 
@@ -89,8 +93,9 @@ def run(args) -> int:
     out: Path = args.out
     (out / "bearing").mkdir(parents=True, exist_ok=True)
     (out / "laser").mkdir(parents=True, exist_ok=True)
-    names = (() if args.no_bearing else BEARING_STEPS) + (() if args.no_laser else LASER_STEPS)
-    steps = Steps(len(names) + (0 if args.no_laser else LASER_STEP_COUNT - len(LASER_STEPS)))
+    laser_steps = LASER_STEPS + ((LASER_CHECK_STEP,) if lcfg.check_simulator else ())
+    names = (() if args.no_bearing else BEARING_STEPS) + (() if args.no_laser else laser_steps)
+    steps = Steps(len(names) + (0 if args.no_laser else len(LASER_SETUP_STEPS)))
     headline: dict = {}
     start = time.perf_counter()
     if not args.no_bearing:
@@ -167,13 +172,18 @@ def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> N
     s = LASER_STEPS
     logs = out / "simulator-logs"
     logs.mkdir(parents=True, exist_ok=True)
-    headline["laser_scale"] = f"{4 * cfg.lines} counts/rev x {cfg.clocks_per_count} clocks"
-    headline["tracking_scale"] = (
-        f"{4 * cfg.tracking_lines} counts/rev x {cfg.clocks_per_count} clocks"
-    )
+    headline["laser_scale"] = cfg.scale
+    lines = cfg.tracking_lines or cfg.lines
+    headline["tracking_scale"] = f"{4 * lines} counts/rev x {cfg.clocks_per_count} clocks"
+    headline["laser_simulator"] = cfg.simulator
+    built = steps.run(LASER_SETUP_STEPS[0], lambda: laser.build(cfg, logs))
+    if built:
+        steps.log(f"  {built}")
     with ProcessPoolExecutor(max_workers=cfg.jobs) as pool:
-        tracking_run = steps.run(
-            "start the CCPU tracking run", lambda: laser.start_tracking(cfg, pool, logs)
+        side = steps.run(
+            LASER_SETUP_STEPS[1],
+            lambda: laser.start_side_runs(cfg, pool, logs),
+            needs=(LASER_SETUP_STEPS[0],),
         )
 
         def path():
@@ -183,7 +193,7 @@ def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> N
             steps.log(f"  plot {out / 'arm_path_3d.png'}")
             return result
 
-        result = steps.run(s[0], path)
+        result = steps.run(s[0], path, needs=(LASER_SETUP_STEPS[0],))
         if result:
             headline["laser_fixes"] = f"{result['fixes']} of {cfg.points}"
             headline["laser_mean_error_mm"] = result["mean_error_mm"]
@@ -191,7 +201,7 @@ def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> N
             headline["laser_ccpu_mean_error_mm"] = result["ccpu_mean_error_mm"]
 
         def tracking():
-            r = laser.tracking_result(tracking_run, cfg)
+            r = laser.tracking_result(side["tracking"], cfg)
             atomic_write_text(out / "tracking.json", json.dumps(r, indent=2) + "\n")
             if r["revs_per_fix"] is None:
                 raise bearing.DemoError(
@@ -200,9 +210,21 @@ def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> N
             steps.log(f"  revolutions per fix in tracking: {r['revs_per_fix']:.3f} (target <= 1.2)")
             return r
 
-        r = steps.run(s[1], tracking, needs=("start the CCPU tracking run",))
-    if r:
-        headline["revs_per_fix_tracking"] = r["revs_per_fix"]
+        r = steps.run(s[1], tracking, needs=(LASER_SETUP_STEPS[1],))
+        if r:
+            headline["revs_per_fix_tracking"] = r["revs_per_fix"]
+
+        def check():
+            c = laser.check_result(side["check"], cfg, result)
+            atomic_write_text(out / "cross_check.json", json.dumps(c, indent=2) + "\n")
+            walls = ", ".join(f"{k} {v:.1f} s" for k, v in c["wall_s"].items())
+            steps.log(f"  point 1: {c['bytes']} UART bytes, identical; wall {walls}")
+            return c
+
+        if cfg.check_simulator:
+            c = steps.run(LASER_CHECK_STEP, check, needs=(LASER_SETUP_STEPS[1], s[0]))
+            if c:
+                headline["cross_check"] = c
 
 
 def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
@@ -221,7 +243,8 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
         )
     if not args.no_laser:
         lines.append(
-            "- `laser/`: arm_path.md/.json, arm_path_3d.png, tracking.json, simulator-logs/"
+            "- `laser/`: arm_path.md/.json, arm_path_3d.png, tracking.json, cross_check.json, "
+            "simulator-logs/"
         )
     lines += ["", "Headline figures:", ""]
     rms = headline.get("heldout_rms_deg", {})
@@ -241,13 +264,18 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
             f"{headline['laser_mean_error_mm']:.2f} mm, max {headline['laser_max_error_mm']:.2f} "
             f"mm (CCPU alone vs ideal Eq. 5.3: {headline['laser_ccpu_mean_error_mm']:.2f} mm mean;"
             " the rest is the tetrahedral receiver's own Eq. 5.3 bias, docs/laser-scene-model.md)."
-            f" Simulation scale {headline['laser_scale']}; `theodolite bench ccpu` measures the "
-            "full 20504 counts/rev"
+            f" Simulated in {headline['laser_simulator']} at {headline['laser_scale']}"
         )
     if headline.get("revs_per_fix_tracking") is not None:
         lines.append(
             f"- revolutions per fix in tracking: {headline['revs_per_fix_tracking']:.3f} "
             f"at {headline['tracking_scale']} (target <= 1.2; thesis machine about 4.5)"
+        )
+    check = headline.get("cross_check")
+    if check:
+        lines.append(
+            f"- {' and '.join(check['simulators'])} sent the same {check['bytes']} UART bytes "
+            "at the same simulated times at point 1"
         )
     failed = [r for r in steps.records if r.status != "ok"]
     if failed:

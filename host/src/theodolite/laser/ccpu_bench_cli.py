@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 
-from theodolite.laser.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SimRequest, simulate
+from theodolite.laser.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS, SimRequest, simulate
 from theodolite.paths import REPO_ROOT
 
 GROUP = "bench"
@@ -25,6 +25,7 @@ TARGETS = {  # figure: (limit, "max" or "min")
     "up5k_lc": (3500, "max"),
     "fmax_mhz": (60.0, "min"),
     "wall_s_per_fix": (2.0, "max"),
+    "wall_s_per_fix_icarus": (2.0, "max"),
 }
 
 
@@ -33,14 +34,27 @@ def register(subparsers) -> None:
         "ccpu",
         help="CCPU benchmark: revolutions per fix, accuracy, FPGA resources and Fmax",
         description=(
-            "Run the CCPU Verilog under Icarus with the laser scene model (20504 counts per "
-            "revolution) in acquisition and tracking, and the FPGA flows (yosys, nextpnr), and "
-            "print revolutions per fix, angle quantisation, noise-free position error at 1 m, "
-            "logic cells, Fmax and wall seconds per simulated fix. Takes several minutes."
+            "Run the CCPU Verilog with the laser scene model (20504 counts per revolution) in "
+            "acquisition and tracking, and the FPGA flows (yosys, nextpnr), and print "
+            "revolutions per fix, angle quantisation, noise-free position error at 1 m, logic "
+            "cells, Fmax and wall seconds per simulated fix. The accuracy runs use --simulator "
+            "(Verilator by default: the same bytes as Icarus, ten times faster); one tracking "
+            "run under Icarus measures its speed too. Takes several minutes."
         ),
     )
     p.add_argument("--fixes", type=int, default=3, help="fixes per simulated run")
     p.add_argument("--no-fpga", action="store_true", help="skip synthesis and place-and-route")
+    p.add_argument(
+        "--simulator",
+        choices=SIMULATORS,
+        default="verilator",
+        help="simulator of the accuracy runs (default verilator)",
+    )
+    p.add_argument(
+        "--no-icarus-speed",
+        action="store_true",
+        help="skip the Icarus tracking run that measures Icarus's wall seconds per fix",
+    )
     p.add_argument(
         "--clocks-per-count", type=int, default=DEFAULT_CLOCKS_PER_COUNT, help="simulation scale"
     )
@@ -99,14 +113,21 @@ def _bench(args) -> int:
             ),
         ),
     ]
+    if args.simulator != "icarus" and not args.no_icarus_speed:
+        icarus = SimRequest(mode="tracking", fixes=2, scene={"receiver_scale": 0.0})
+        icarus.simulator = "icarus"
+        plan.append(("icarus", icarus))
     for name, req in plan:
         req.clocks_per_count = cpc
-        _log(f"simulating {name} ({req.fixes} fixes) ...")
+        if name != "icarus":
+            req.simulator = args.simulator
+        _log(f"simulating {name} in {req.simulator} ({req.fixes} fixes) ...")
         t0 = time.perf_counter()
         runs[name] = simulate(req)
         _log(f"  {time.perf_counter() - t0:.0f} s")
     acq, trk, typ = runs["acquisition"], runs["tracking"], runs["typical"]
     wall_per_rev = trk["wall_s"] / trk["revs_simulated"]
+    icarus = runs.get("icarus", trk if args.simulator == "icarus" else None)
     figures = {
         "revs_per_fix_acquisition": acq["revs_per_fix"],
         "revs_per_fix_tracking": trk["revs_per_fix"],
@@ -118,7 +139,14 @@ def _bench(args) -> int:
         "ccpu_error_mm_typical": typ["ccpu_max_error_mm"],
         "receiver_bias_mm_typical": _distance(typ["ideal_mm"], typ["truth"]),
         "wall_s_per_fix": wall_per_rev * trk["revs_per_fix"],
+        "wall_s_per_fix_acquisition": acq["wall_s"] / acq["revs_simulated"] * acq["revs_per_fix"],
         "wall_s_per_revolution": wall_per_rev,
+        "wall_s_per_fix_icarus": (
+            icarus["wall_s"] / icarus["revs_simulated"] * icarus["revs_per_fix"]
+            if icarus and icarus["revs_per_fix"]
+            else None
+        ),
+        "simulator": args.simulator,
         "crc_errors": acq["crc_errors"] + trk["crc_errors"] + typ["crc_errors"],
         "clocks_per_count": cpc,
     }
@@ -142,7 +170,13 @@ def _bench(args) -> int:
         ("Fmax, iCEBreaker build, MHz", "fmax_mhz", "{:.1f}"),
         ("iCE40 LUT4 / FF (synth_ice40)", None, None),
         ("7-series LUT / FF (synth_xilinx)", None, None),
-        ("wall seconds per simulated fix (tracking)", "wall_s_per_fix", "{:.2f}"),
+        (f"wall s per simulated fix, tracking, {args.simulator}", "wall_s_per_fix", "{:.2f}"),
+        (
+            f"wall s per simulated fix, acquisition, {args.simulator}",
+            "wall_s_per_fix_acquisition",
+            "{:.2f}",
+        ),
+        ("wall s per simulated fix, tracking, icarus", "wall_s_per_fix_icarus", "{:.2f}"),
         ("CRC errors", "crc_errors", "{}"),
     ]
     for label, key, fmt in rows:

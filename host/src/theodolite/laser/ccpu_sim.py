@@ -110,13 +110,12 @@ def _output_to(path: Path):
             os.close(saved[1])
 
 
-def simulate(req: SimRequest, log_path: Path | None = None) -> dict:
-    """Run the Verilog bench for `req`; returns the bench's result dictionary."""
-    check_request(req)
+def _bench(req: SimRequest):
+    """The sim-hdl bench module and the BenchConfig for `req`."""
     if str(SIM_HDL) not in sys.path:
         sys.path.insert(0, str(SIM_HDL))
-    from ccpu_bench import BenchConfig  # noqa: PLC0415 (lives in the checkout's sim-hdl/)
-    from ccpu_run import run  # noqa: PLC0415
+    import ccpu_run  # noqa: PLC0415 (lives in the checkout's sim-hdl/)
+    from ccpu_bench import BenchConfig  # noqa: PLC0415
 
     bench = BenchConfig(
         scene=req.scene_dict(),
@@ -124,15 +123,41 @@ def simulate(req: SimRequest, log_path: Path | None = None) -> dict:
         fixes=req.fixes,
         clocks_per_count=req.clocks_per_count,
     )
+    return ccpu_run, bench
+
+
+def _logged(what: str, log_path: Path | None, func):
     if log_path is None:
-        log_path = Path(tempfile.gettempdir()) / "theodolite-ccpu-sim.log"
+        log_path = Path(tempfile.gettempdir()) / f"theodolite-ccpu-sim-{os.getpid()}.log"
     try:
         with _output_to(log_path):
-            result = run(bench, seed=req.seed, simulator=req.simulator)
+            return func(), log_path
     except (AssertionError, RuntimeError, OSError) as exc:
-        raise SimulationError(
-            f"the CCPU simulation failed ({exc}); the simulator log is {log_path}"
-        ) from exc
+        raise SimulationError(f"{what} failed ({exc}); the simulator log is {log_path}") from exc
+
+
+def build(req: SimRequest, log_path: Path | None = None) -> Path:
+    """Build the simulator for `req`'s parameters now (runs of one build may then go in
+    parallel); returns the build directory."""
+    check_request(req)
+    ccpu_run, bench = _bench(req)
+    build_dir, _ = _logged(
+        f"building the CCPU for {req.simulator}",
+        log_path,
+        lambda: ccpu_run.build(bench, simulator=req.simulator),
+    )
+    return build_dir
+
+
+def simulate(req: SimRequest, log_path: Path | None = None) -> dict:
+    """Run the Verilog bench for `req`; returns the bench's result dictionary."""
+    check_request(req)
+    ccpu_run, bench = _bench(req)
+    result, log_path = _logged(
+        "the CCPU simulation",
+        log_path,
+        lambda: ccpu_run.run(bench, seed=req.seed, simulator=req.simulator),
+    )
     result["log"] = str(log_path)
     result["simulator"] = req.simulator
     return result
