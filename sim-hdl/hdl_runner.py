@@ -115,7 +115,11 @@ def _check_simulator(simulator: str) -> None:
 
 
 def _build(toplevel: str, rtl: list[str], parameters: dict[str, int], simulator: str):
-    tag = hashlib.sha1(json.dumps(parameters, sort_keys=True).encode()).hexdigest()[:10]
+    # the runner rebuilds when a listed source changes, not when an `include`d header does:
+    # the headers' contents go into the build directory's name instead
+    headers = b"".join(p.read_bytes() for p in sorted(RTL_DIR.glob("*.vh")))
+    key = json.dumps(parameters, sort_keys=True).encode() + headers
+    tag = hashlib.sha1(key).hexdigest()[:10]
     suffix = "" if simulator == "icarus" else f"-{simulator}"
     build_dir = BUILD_ROOT / f"{toplevel}-{tag}{suffix}"
     runner = get_runner(simulator)
