@@ -31,7 +31,9 @@ def build(bench: BenchConfig, simulator: str = "icarus") -> Path:
     return build_bench("tb_ccpu_top", CCPU_RTL, bench.hdl_parameters(), simulator)
 
 
-def run(bench: BenchConfig, seed: int = 1, simulator: str = "icarus") -> dict:
+def run(
+    bench: BenchConfig, seed: int = 1, simulator: str = "icarus", prebuilt: bool = False
+) -> dict:
     """One run in its own directory (events.txt, results), so runs in parallel never mix."""
     params = bench.hdl_parameters()
     BUILD_ROOT.mkdir(parents=True, exist_ok=True)
@@ -48,5 +50,6 @@ def run(bench: BenchConfig, seed: int = 1, simulator: str = "icarus") -> dict:
             {CONFIG_ENV: str(config_path)},
             test_dir=run_dir,
             simulator=simulator,
+            prebuilt=prebuilt,
         )
         return json.loads((run_dir / RESULT_FILE).read_text())

@@ -88,31 +88,45 @@ def _path_request(cfg: LaserConfig, point, **kw) -> SimRequest:
     return _request(cfg, point, mode="acquisition", fixes=1, **kw)
 
 
+def _tracking_request(cfg: LaserConfig) -> SimRequest:
+    mid = arm_path(cfg.points)[cfg.points // 2]
+    req = _request(cfg, mid, mode="tracking", fixes=cfg.tracking_fixes)
+    req.lines = cfg.tracking_lines or cfg.lines
+    return req
+
+
+def _check_request(cfg: LaserConfig) -> SimRequest:
+    return _path_request(cfg, arm_path(cfg.points)[0], simulator=cfg.check_simulator)
+
+
 def build(cfg: LaserConfig, logs: Path) -> str:
-    """Build the simulator(s) once, before runs of the same build go in parallel."""
-    first = arm_path(cfg.points)[0]
+    """Build every simulator the runs need, once: the runs then go in parallel on prebuilt
+    simulators and never rebuild one directory at the same time."""
+    requests = [_path_request(cfg, arm_path(cfg.points)[0]), _tracking_request(cfg)]
+    if cfg.check_simulator:
+        requests.append(_check_request(cfg))
     done = []
-    for simulator in (cfg.simulator, cfg.check_simulator):
-        if simulator:
-            start = time.perf_counter()
-            sim_build(
-                _path_request(cfg, first, simulator=simulator), logs / f"build-{simulator}.log"
-            )
-            done.append(f"{simulator} {time.perf_counter() - start:.0f} s")
+    for k, req in enumerate(requests):
+        start = time.perf_counter()
+        sim_build(req, logs / f"build-{k + 1}-{req.simulator}.log")
+        seconds = time.perf_counter() - start
+        done.append(f"{req.simulator} at {4 * req.lines} counts/rev {seconds:.0f} s")
     return "built: " + ", ".join(done)
+
+
+def _submit(pool: Executor, req: SimRequest, log: Path) -> Future:
+    return pool.submit(simulate, req, log, True)  # prebuilt by build()
 
 
 def start_side_runs(cfg: LaserConfig, pool: Executor, logs: Path) -> dict[str, Future]:
     """The tracking run and the cross-check, queued first: they are the longest, and run
     beside the path."""
-    mid = arm_path(cfg.points)[cfg.points // 2]
-    req = _request(cfg, mid, mode="tracking", fixes=cfg.tracking_fixes)
-    req.lines = cfg.tracking_lines or cfg.lines
+    req = _tracking_request(cfg)
     check_request(req)
     runs = {}
     if cfg.check_simulator:
         runs["check"] = start_check(cfg, pool, logs)
-    runs["tracking"] = pool.submit(simulate, req, logs / "tracking.log")
+    runs["tracking"] = _submit(pool, req, logs / "tracking.log")
     return runs
 
 
@@ -147,8 +161,7 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
         log(f"  point {k + 1:2}/{len(requests)} at {pos}: {err} ({len(results)} done)")
 
     futures = {
-        pool.submit(simulate, req, logs / f"point-{k + 1:02}.log"): k
-        for k, req in enumerate(requests)
+        _submit(pool, req, logs / f"point-{k + 1:02}.log"): k for k, req in enumerate(requests)
     }
     for fut in as_completed(futures):
         record(futures[fut], fut.result())
@@ -178,9 +191,9 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
 
 def start_check(cfg: LaserConfig, pool: Executor, logs: Path) -> Future:
     """Point 1 of the path again, under the other simulator (started early: it is slow)."""
-    req = _path_request(cfg, arm_path(cfg.points)[0], simulator=cfg.check_simulator)
+    req = _check_request(cfg)
     check_request(req)
-    return pool.submit(simulate, req, logs / f"check-{cfg.check_simulator}.log")
+    return _submit(pool, req, logs / f"check-{cfg.check_simulator}.log")
 
 
 def check_result(future: Future, cfg: LaserConfig, path: dict) -> dict:

@@ -149,14 +149,15 @@ def build(req: SimRequest, log_path: Path | None = None) -> Path:
     return build_dir
 
 
-def simulate(req: SimRequest, log_path: Path | None = None) -> dict:
-    """Run the Verilog bench for `req`; returns the bench's result dictionary."""
+def simulate(req: SimRequest, log_path: Path | None = None, prebuilt: bool = False) -> dict:
+    """Run the Verilog bench for `req`; returns the bench's result dictionary. prebuilt: a
+    `build(req)` made the simulator already (runs in parallel must not rebuild it)."""
     check_request(req)
     ccpu_run, bench = _bench(req)
     result, log_path = _logged(
         "the CCPU simulation",
         log_path,
-        lambda: ccpu_run.run(bench, seed=req.seed, simulator=req.simulator),
+        lambda: ccpu_run.run(bench, seed=req.seed, simulator=req.simulator, prebuilt=prebuilt),
     )
     result["log"] = str(log_path)
     result["simulator"] = req.simulator
