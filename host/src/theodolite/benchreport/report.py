@@ -48,7 +48,7 @@ SUITES = [
         "ccpu",
         "CCPU Verilog and FPGA builds (issue 5)",
         [PY, "-m", "theodolite.cli", "bench", "ccpu"],
-        ["--no-fpga", "--fixes", "2"],
+        ["--no-fpga", "--fixes", "2", "--no-icarus-speed"],
         3600,
     ),
     Suite(
