@@ -16,7 +16,7 @@ from theodolite.errors import TheodoliteError
 from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
 
 DEFAULT_BAUD = 115200
-REPLY_TIMEOUT_S = 0.5  # the firmware answers within a few ms; simavr may run slower than real time
+REPLY_TIMEOUT_S = 2.0  # the firmware answers within ms; simavr on a loaded machine can lag by 1 s
 READ_CHUNK_TIMEOUT_S = 0.02  # pyserial read granularity while waiting for a reply
 
 

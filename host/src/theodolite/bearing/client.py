@@ -16,7 +16,7 @@ from theodolite.transport import CorruptFrame, NoReply, SerialTransport
 
 REQUEST_RETRIES = 2  # extra attempts after a lost or corrupted reply
 READ_RAW_MAX_SETS = 16  # the firmware averages at most this many measurement sets
-STREAM_REPLY_TIMEOUT_S = 1.0  # between streamed frames at the slowest useful rate
+STREAM_REPLY_TIMEOUT_S = 2.0  # between streamed frames at the slowest rate, with simavr lag
 BAM16_DEG = 360.0 / 65536.0  # the firmware's bearing unit
 WINDOW_NAMES = {PROTOCOL.enums["window"][w.upper()]: w for w in WINDOWS}
 SLOT_NAMES = {v: k for k, v in PROTOCOL.enums["weight_status"].items()}
