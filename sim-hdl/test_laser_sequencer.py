@@ -1,6 +1,7 @@
 """laser_sequencer: acquisition gives each laser one revolution of its own motor; tracking
 serves every window about once per revolution; stalls, missed windows and misses are reported
-with flags and never stop the machine; at most one laser is on at any time."""
+with flags and never stop the machine; at most one laser is on at any time; a pulse cut by the
+laser switching on is never taken for the beam's edge."""
 
 from __future__ import annotations
 
@@ -93,12 +94,15 @@ async def acquisition_takes_one_revolution_per_laser(dut):
         assert f["flags"] == 0, f
         assert f["rise"] == hits[f["laser"]] and f["pulses"] == 1
     assert tb.overlap == 0
-    # each window is one revolution of its own motor (plus at most a pulse's drain)
+    # each window is the switch-on time and then one revolution of its own motor (plus at most
+    # a pulse's drain)
     assert len(tb.windows) >= 6
+    switch_on = int(dut.SWITCH_ON.value)
     for laser, clocks in tb.windows:
-        assert abs(clocks - tb.rev * PERIODS[laser]) <= 2 * PERIODS[laser], (laser, clocks)
+        one_rev = clocks - switch_on
+        assert abs(one_rev - tb.rev * PERIODS[laser]) <= 2 * PERIODS[laser], (laser, clocks)
     gaps = [b["cycle"] - a["cycle"] for a, b in zip(frames, frames[1:], strict=False)]
-    assert max(gaps) < tb.rev * max(PERIODS) + 20
+    assert max(gaps) < tb.rev * max(PERIODS) + switch_on + 20
 
 
 @cocotb.test()
@@ -180,6 +184,24 @@ async def tracking_reports_missed_windows_and_misses(dut):
     assert by_laser[2] and all(f["flags"] & FLAG["MISSED"] for f in by_laser[2])
     hits_a = [f for f in by_laser[0] if not f["flags"] & FLAG["NO_HIT"]]
     assert len(hits_a) >= 4 and all(f["rise"] == 40 for f in hits_a)
+
+
+@cocotb.test()
+async def a_pulse_cut_by_the_switch_on_is_not_taken(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.revs(1.2)
+    dut.laser_mask.value = 0b011
+    # laser A's window opens halfway through its pulse (counts 40..45): the photodiode lights
+    # up as the laser switches on, which is not the beam's edge
+    tb.set_windows([(42, 60), (110, 136), (0, 0)])
+    dut.mode.value = MODE["TRACKING"]
+    await tb.revs(5)
+    a = [f for f in tb.frames if f["laser"] == 0]
+    assert len(a) >= 3 and all(f["flags"] & FLAG["NO_HIT"] for f in a), a
+    c = [f for f in tb.frames if f["laser"] == 1]
+    served = [f for f in c if not f["flags"] & (FLAG["MISSED"] | FLAG["NO_HIT"])]
+    assert len(served) >= 2 and all(f["rise"] == 120 for f in served), c
 
 
 @cocotb.test()

@@ -19,6 +19,8 @@ class TB:
         dut.clear.value = 0
         dut.accept.value = 1
         dut.pd.value = 0
+        dut.shift.value = 0
+        dut.shift_in.value = 0
 
     async def clear(self):
         await FallingEdge(self.dut.clk)
@@ -130,6 +132,51 @@ async def pulses_outside_the_window_are_ignored(dut):
     dut.pd.value = 0  # its fall alone is not a pulse
     await ClockCycles(dut.clk, 30)
     assert int(dut.hit.value) == 0 and int(dut.pulses.value) == 0
+
+
+FIELDS = ("rise_count", "fall_count", "rise_dt", "rise_span", "fall_dt", "fall_span", "pulses")
+FIELD_BITS = (32, 32, 16, 16, 16, 16, 4)  # the bench's TIME_W is 16; pulses read out as 4 bits
+
+
+@cocotb.test()
+async def results_shift_out_a_nibble_at_a_time(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.clear()
+    await tb.pulse(30)
+    await ClockCycles(dut.clk, 20)
+    await tb.pulse(57)
+    await tb.wait_idle()
+    await ReadOnly()
+    expected = [int(getattr(dut, name).value) for name in FIELDS]
+    assert expected[-1] == 2
+    await FallingEdge(dut.clk)
+    dut.pd.value = 1  # a pulse that opens before the read-out and closes during it
+    await ClockCycles(dut.clk, 3)
+    await FallingEdge(dut.clk)
+    got = [0] * len(FIELDS)
+    fed = 0x5A3C96F1  # nibble n goes into the top of every field at shift n
+    dut.shift.value = 1
+    for n in range(8):
+        dut.shift_in.value = (fed >> (4 * n) & 0xF) * 0x1111111
+        await ReadOnly()
+        out = int(dut.shift_out.value)
+        for k, bits in enumerate(FIELD_BITS):
+            if 4 * n < bits:
+                got[k] |= (out >> (4 * k) & 0xF) << (4 * n)
+        await FallingEdge(dut.clk)
+        if n == 4:
+            dut.pd.value = 0  # closes while shifting: must not be taken
+    dut.shift.value = 0
+    dut.shift_in.value = 0
+    assert got == expected, (got, expected)
+    await ClockCycles(dut.clk, 3 * tb.step_clks)
+    await ReadOnly()
+    # each field holds the last nibbles fed in, and nothing was written over them
+    held = [int(getattr(dut, name).value) for name in FIELDS]
+    assert held == [
+        fed >> (32 - bits) & (7 if k == 6 else (1 << bits) - 1) for k, bits in enumerate(FIELD_BITS)
+    ], held
 
 
 @pytest.mark.hdl

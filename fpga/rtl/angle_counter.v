@@ -5,6 +5,9 @@
 // beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
 // ticks; a motor without a beam-break for timeout_us is reported as stalled.
+// The count is kept in sections of SEC (16) bits: a section steps when every bit below it carries
+// (all ones counting up, all zeros counting down), decided from the registers, so no carry
+// chain is longer than SEC bits (a 32-bit chain alone is too slow for the 48 MHz build).
 module angle_counter #(
     parameter integer COUNTER_WIDTH = 32,
     parameter integer AGE_W = 24
@@ -24,7 +27,8 @@ module angle_counter #(
     output wire                     stalled      // no beam-break for timeout_us
 );
 
-    reg [COUNTER_WIDTH-1:0] count_reg = {COUNTER_WIDTH{1'b0}};
+    localparam integer SEC = 16;
+    wire [COUNTER_WIDTH-1:0] count_now;     // the sections together
     reg [COUNTER_WIDTH-1:0] rev_count_reg = {COUNTER_WIDTH{1'b0}};
     reg                     zeroed_reg = 1'b0;
     reg                     rev_valid_reg = 1'b0;
@@ -35,7 +39,7 @@ module angle_counter #(
                                                 : {COUNTER_WIDTH{1'b1}})
                                           : {COUNTER_WIDTH{1'b0}};
 
-    assign count = count_reg;
+    assign count = count_now;
     assign rev_count = rev_count_reg;
     assign zeroed = zeroed_reg;
     assign rev_valid = rev_valid_reg;
@@ -43,23 +47,43 @@ module angle_counter #(
 
     always @(posedge clk) stalled_reg <= (age_reg >= timeout_us);
 
+    localparam integer NSEC = (COUNTER_WIDTH / SEC > 0) ? COUNTER_WIDTH / SEC : 1;
+    genvar i;
+    generate
+        for (i = 0; i < NSEC; i = i + 1) begin : section
+            localparam integer LO = i * SEC;
+            localparam integer SW = (i == NSEC - 1) ? COUNTER_WIDTH - LO : SEC;  // top: the rest
+            reg [SW-1:0]  sec_reg = {SW{1'b0}};
+            wire [SW-1:0] inc = up ? {{(SW-1){1'b0}}, 1'b1} : {SW{1'b1}};
+            wire          carry_in;
+            if (i == 0) begin : lowest
+                assign carry_in = 1'b1;
+            end else begin : upper
+                assign carry_in = up ? &count_now[LO-1:0] : ~|count_now[LO-1:0];
+            end
+            always @(posedge clk) begin
+                if (rst) sec_reg <= {SW{1'b0}};
+                // a step in the same clock counts after the reset: the beam-break comes first
+                else if (beam_rise) sec_reg <= delta[LO +: SW];
+                else if (step && carry_in) sec_reg <= sec_reg + inc;
+            end
+            assign count_now[LO +: SW] = sec_reg;
+        end
+    endgenerate
+
     always @(posedge clk) begin
         if (rst) begin
-            count_reg <= {COUNTER_WIDTH{1'b0}};
             zeroed_reg <= 1'b0;
             rev_valid_reg <= 1'b0;
             age_reg <= {AGE_W{1'b0}};
         end else if (beam_rise) begin
-            // a step in the same clock counts after the reset: the beam-break comes first
-            count_reg <= delta;
             if (zeroed_reg) begin
-                rev_count_reg <= count_reg;
+                rev_count_reg <= count_now;
                 rev_valid_reg <= 1'b1;
             end
             zeroed_reg <= 1'b1;
             age_reg <= {AGE_W{1'b0}};
         end else begin
-            if (step) count_reg <= count_reg + delta;
             if (tick_us && age_reg != {AGE_W{1'b1}}) age_reg <= age_reg + 1'b1;
         end
     end

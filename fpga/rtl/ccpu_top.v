@@ -113,13 +113,18 @@ module ccpu_top #(
         .level(in_level), .rise(in_rise), .fall(in_fall)
     );
 
-    // one clock later, in step with the quadrature decoders' registered outputs
+    // beam-breaks one clock later, in step with the quadrature decoders' registered outputs;
+    // photodiode edges two, in step with the sequencer's registered view of the active motor
+    reg [PHOTOS-1:0] pd_rise_early = {PHOTOS{1'b0}};
+    reg [PHOTOS-1:0] pd_fall_early = {PHOTOS{1'b0}};
     reg [PHOTOS-1:0] pd_rise = {PHOTOS{1'b0}};
     reg [PHOTOS-1:0] pd_fall = {PHOTOS{1'b0}};
     reg [LASERS-1:0] beam_rise = {LASERS{1'b0}};
     always @(posedge clk) begin
-        pd_rise <= in_rise[3*LASERS +: PHOTOS];
-        pd_fall <= in_fall[3*LASERS +: PHOTOS];
+        pd_rise_early <= in_rise[3*LASERS +: PHOTOS];
+        pd_fall_early <= in_fall[3*LASERS +: PHOTOS];
+        pd_rise <= pd_rise_early;
+        pd_fall <= pd_fall_early;
         beam_rise <= in_rise[2*LASERS +: LASERS];
     end
 
@@ -162,6 +167,9 @@ module ccpu_top #(
     wire          capture_busy;
     wire          capture_hit;
     wire          capture_reflection;
+    wire [W-1:0]  active_count;
+    wire          active_step;
+    wire [W-1:0]  active_rev;
 
     laser_sequencer #(
         .LASERS(LASERS), .COUNTER_WIDTH(W), .COUNTS_PER_REV(COUNTS_PER_REV),
@@ -175,43 +183,72 @@ module ccpu_top #(
         .capture_reflection(capture_reflection),
         .capture_clear(capture_clear), .capture_accept(capture_accept),
         .frame_start(frame_start), .frame_done(frame_done), .flags(cap_flags),
-        .start_count(start_count), .laser_en(laser_en), .active(active)
+        .start_count(start_count), .laser_en(laser_en), .active(active),
+        .active_count(active_count), .active_step(active_step), .active_rev(active_rev)
     );
 
     // ------------------------------------------------------------ photodiode captures
-    wire             active_step = steps[active];
-    wire [W-1:0]     active_count = counts[active*W +: W];
     reg [TIME_W-1:0] since_step_reg = {TIME_W{1'b0}};
     always @(posedge clk) begin
         if (active_step) since_step_reg <= {{(TIME_W-1){1'b0}}, 1'b1};
         else if (since_step_reg != {TIME_W{1'b1}}) since_step_reg <= since_step_reg + 1'b1;
     end
 
-    wire [PHOTOS-1:0]        pd_busy;
-    wire [PHOTOS-1:0]        pd_hit;
-    wire [PHOTOS*3-1:0]      pd_pulses;
-    wire [PHOTOS*W-1:0]      pd_rise_count;
-    wire [PHOTOS*W-1:0]      pd_fall_count;
-    wire [PHOTOS*TIME_W-1:0] pd_rise_dt;
-    wire [PHOTOS*TIME_W-1:0] pd_rise_span;
-    wire [PHOTOS*TIME_W-1:0] pd_fall_dt;
-    wire [PHOTOS*TIME_W-1:0] pd_fall_span;
-    wire [PHOTOS-1:0]        pd_reflection;
+    wire [PHOTOS-1:0]   pd_busy;
+    wire [PHOTOS-1:0]   pd_hit;
+    wire [PHOTOS*3-1:0] pd_pulses;
+    wire [PHOTOS-1:0]   pd_reflection;
 
+    // The CAPTURE frame's photodiode fields are read out through one shift chain in frame order
+    // (field-major: rise_count of photodiodes 0..3, then fall_count, ...), a nibble per shift:
+    // segment e = field * FRAME_PHOTOS + photodiode holds one field of one photodiode and takes
+    // the nibble of segment e + 1; the last takes zeros. Photodiodes the frame has no room for
+    // are not read; frame slots without one are zero segments.
+    localparam integer FRAME_PHOTOS = 4;  // the CAPTURE layout (protocol/ccpu.toml)
+    localparam integer FIELDS = 7;
+    localparam integer SEGS = FIELDS * FRAME_PHOTOS;
+    wire [4*SEGS-1:0] seg_out;
+    wire [4*SEGS-1:0] seg_in = {4'd0, seg_out[4*SEGS-1:4]};  // nibble into segment e: 4e +: 4
+    wire              cap_shift;
+
+    genvar k;
     generate
         for (g = 0; g < PHOTOS; g = g + 1) begin : photodiode
+            wire [27:0] shift_in;
+            wire [27:0] shift_out;
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W)) cap (
                 .clk(clk), .rst(rst), .clear(capture_clear), .accept(capture_accept),
                 .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
+                .shift(g < FRAME_PHOTOS ? cap_shift : 1'b0), .shift_in(shift_in),
+                .shift_out(shift_out),
                 .busy(pd_busy[g]), .hit(pd_hit[g]), .pulses(pd_pulses[3*g +: 3]),
-                .rise_count(pd_rise_count[g*W +: W]), .fall_count(pd_fall_count[g*W +: W]),
-                .rise_dt(pd_rise_dt[g*TIME_W +: TIME_W]),
-                .rise_span(pd_rise_span[g*TIME_W +: TIME_W]),
-                .fall_dt(pd_fall_dt[g*TIME_W +: TIME_W]),
-                .fall_span(pd_fall_span[g*TIME_W +: TIME_W])
+                // the parallel results are for the module's own bench; the frame shifts them out
+                /* verilator lint_off PINCONNECTEMPTY */
+                .rise_count(), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(), .fall_span()
+                /* verilator lint_on PINCONNECTEMPTY */
             );
             assign pd_reflection[g] = pd_pulses[3*g +: 3] > 3'd1;
+            for (k = 0; k < FIELDS; k = k + 1) begin : field
+                if (g < FRAME_PHOTOS) begin : read
+                    assign shift_in[4*k +: 4] = seg_in[4*(k*FRAME_PHOTOS + g) +: 4];
+                    assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = shift_out[4*k +: 4];
+                end else begin : unread
+                    assign shift_in[4*k +: 4] = 4'd0;
+                end
+            end
+        end
+        for (g = PHOTOS; g < FRAME_PHOTOS; g = g + 1) begin : absent_photodiode
+            for (k = 0; k < FIELDS; k = k + 1) begin : field
+                localparam integer FW = (k < 2) ? W : (k < 6) ? TIME_W : 4;
+                reg [FW-1:0] seg_reg = {FW{1'b0}};
+                wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
+                always @(posedge clk) begin
+                    if (rst) seg_reg <= {FW{1'b0}};
+                    else if (cap_shift) seg_reg <= shifted[FW+3:4];
+                end
+                assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = seg_reg[3:0];
+            end
         end
     endgenerate
 
@@ -242,14 +279,56 @@ module ccpu_top #(
     reg [15:0]         status_faults_reg = 16'd0;   // snapshot for the frame being written
 
     // ------------------------------------------------------------ frame writer
+    // STATUS: one byte a clock from a word register. CAPTURE: two clocks a byte (low nibble,
+    // then high), the nibbles shifted out of a chain: the header snapshot (laser, flags,
+    // rev_count, start_count; loaded while idle) followed by the photodiode segments. A frame
+    // slot whose nibble is padding (the high half of the laser byte, of each u16 timing field
+    // and of each u8 pulse count, the top of a field wider than its register) is zero and does
+    // not shift the chain; CAP_DATA marks the slots that do.
     localparam [1:0] F_IDLE = 2'd0, F_CAPTURE = 2'd1, F_STATUS = 2'd2;
-    reg [1:0] fstate_reg = F_IDLE;
-    reg [6:0] fidx_reg = 7'd0;
-    reg       done_reg = 1'b0;
-    reg       cap_pending_reg = 1'b0;
-    wire      queue_full;
+    localparam integer HDR_W = 4 + 8 + 2 * W;
+
+    // slot s = 2 * byte + high nibble; byte 0 is the type, the body follows in the order of
+    // protocol/ccpu.toml
+    function automatic [255:0] cap_data_slots(input integer unused);
+        integer s;
+        integer q;
+        begin
+            cap_data_slots = 256'd0;
+            for (s = 2; s < 2 * (CAP_BYTES + 1); s = s + 1) begin
+                q = s - 2;  // nibble of the body
+                if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
+                else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
+                else if (q < 84) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 fields
+                else if (q < 148) cap_data_slots[s] = ((q - 84) % 4) < TIME_W / 4;  // u16 x 16
+                else cap_data_slots[s] = ((q - 148) % 2) == 0;             // pulses, u8 x 4
+            end
+        end
+    endfunction
+    localparam [255:0] CAP_DATA = cap_data_slots(0);
+    localparam [255:0] CAP_DATA_NEXT = CAP_DATA >> 1;
+
+    reg [1:0]       fstate_reg = F_IDLE;
+    reg [6:0]       fidx_reg = 7'd0;
+    reg             half_reg = 1'b0;       // CAPTURE: the high nibble of byte fidx_reg
+    reg             shift_reg = 1'b0;      // CAPTURE: this slot takes a nibble off the chain
+    reg [3:0]       lo_reg = 4'd0;
+    reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
+    reg             done_reg = 1'b0;
+    reg             cap_pending_reg = 1'b0;
+    wire            queue_full;
 
     assign frame_done = done_reg;
+    assign cap_shift = shift_reg;
+
+    wire [3:0] laser_nibble = {{(4-AI){1'b0}}, active};  // LASERS <= 16
+    wire [3:0] nibble = shift_reg ? hdr_reg[3:0] : 4'd0;
+    always @(posedge clk) begin
+        if (fstate_reg == F_IDLE)
+            hdr_reg <= {start_count, active_rev, cap_flags, laser_nibble};
+        else if (shift_reg)
+            hdr_reg <= {seg_out[3:0], hdr_reg[HDR_W-1:4]};
+    end
 
     function [31:0] widen(input [W-1:0] v);
         begin
@@ -258,78 +337,39 @@ module ccpu_top #(
         end
     endfunction
 
-    // frame bodies, little-endian, in the order of protocol/ccpu.toml (4 photodiodes, 3 lasers)
-    wire [CAP_BYTES*8-1:0]  cap_body;
-    wire [STAT_BYTES*8-1:0] stat_body;
-    wire [7:0]              laser_byte = {{(8-AI){1'b0}}, active};  // LASERS < 8
-    wire [7:0]              mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
-
-    assign cap_body[15:0] = {cap_flags, laser_byte};
-    assign cap_body[16 +: 32] = widen(rev_counts[active*W +: W]);
-    assign cap_body[48 +: 32] = widen(start_count);
+    // STATUS body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
+    // words. A word is loaded whole into stat_word_reg as the byte before it is written (the
+    // type byte, or the last byte of the word before) and shifted out a byte a clock.
+    wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
+    wire [31:0] stat_words [0:7];
     generate
-        for (g = 0; g < 4; g = g + 1) begin : capture_fields
-            if (g < PHOTOS) begin : present
-                assign cap_body[80 + 32*g +: 32] = widen(pd_rise_count[g*W +: W]);
-                assign cap_body[208 + 32*g +: 32] = widen(pd_fall_count[g*W +: W]);
-                assign cap_body[336 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_rise_dt[g*TIME_W +: TIME_W]};
-                assign cap_body[400 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_rise_span[g*TIME_W +: TIME_W]};
-                assign cap_body[464 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_fall_dt[g*TIME_W +: TIME_W]};
-                assign cap_body[528 + 16*g +: 16] = {{(16-TIME_W){1'b0}}, pd_fall_span[g*TIME_W +: TIME_W]};
-                assign cap_body[592 + 8*g +: 8] = {5'd0, pd_pulses[3*g +: 3]};
-            end else begin : absent
-                assign cap_body[80 + 32*g +: 32] = 32'd0;
-                assign cap_body[208 + 32*g +: 32] = 32'd0;
-                assign cap_body[336 + 16*g +: 16] = 16'd0;
-                assign cap_body[400 + 16*g +: 16] = 16'd0;
-                assign cap_body[464 + 16*g +: 16] = 16'd0;
-                assign cap_body[528 + 16*g +: 16] = 16'd0;
-                assign cap_body[592 + 8*g +: 8] = 8'd0;
-            end
-        end
         for (g = 0; g < 3; g = g + 1) begin : status_counts
             if (g < LASERS) begin : present
-                assign stat_body[32 + 32*g +: 32] = widen(rev_counts[g*W +: W]);
+                assign stat_words[1 + g] = widen(rev_counts[g*W +: W]);
             end else begin : absent
-                assign stat_body[32 + 32*g +: 32] = 32'd0;
+                assign stat_words[1 + g] = 32'd0;
             end
         end
     endgenerate
+    assign stat_words[0] = {mask_byte, status_faults_reg, mode};
+    assign stat_words[4] = CLK_HZ;
+    assign stat_words[5] = CCPU_SCHEMA_HASH;
+    assign stat_words[6] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
+    assign stat_words[7] = 32'd0;
 
-    assign stat_body[31:0] = {mask_byte, status_faults_reg, mode};
-    assign stat_body[128 +: 32] = CLK_HZ;
-    assign stat_body[160 +: 32] = CCPU_SCHEMA_HASH;
-    assign stat_body[192 +: 32] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
+    reg [31:0] stat_word_reg = 32'd0;
+    always @(posedge clk) begin
+        if (fidx_reg[1:0] == 2'd0) stat_word_reg <= stat_words[fidx_reg[4:2]];
+        else stat_word_reg <= {8'd0, stat_word_reg[31:8]};
+    end
+    wire [7:0] stat_byte = (fidx_reg == 7'd0) ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
 
-    // frame bytes by index: 0 is the type, then the body
-    wire [7:0] cap_bytes [0:127];
-    wire [7:0] stat_bytes [0:31];
-    genvar b;
-    generate
-        for (b = 0; b < 128; b = b + 1) begin : capture_byte
-            if (b == 0) begin : type_byte
-                assign cap_bytes[b] = CCPU_CAPTURE_TYPE;
-            end else if (b <= CAP_BYTES) begin : body_byte
-                assign cap_bytes[b] = cap_body[8*(b-1) +: 8];
-            end else begin : unused
-                assign cap_bytes[b] = 8'd0;
-            end
-        end
-        for (b = 0; b < 32; b = b + 1) begin : status_byte
-            if (b == 0) begin : type_byte
-                assign stat_bytes[b] = CCPU_STATUS_TYPE;
-            end else if (b <= STAT_BYTES) begin : body_byte
-                assign stat_bytes[b] = stat_body[8*(b-1) +: 8];
-            end else begin : unused
-                assign stat_bytes[b] = 8'd0;
-            end
-        end
-    endgenerate
-
-    wire [6:0] flen = (fstate_reg == F_CAPTURE) ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
-    wire [7:0] fbyte = (fstate_reg == F_CAPTURE) ? cap_bytes[fidx_reg] : stat_bytes[fidx_reg[4:0]];
+    wire       capturing = (fstate_reg == F_CAPTURE);
+    wire [6:0] flen = capturing ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
+    wire [7:0] cap_byte = (fidx_reg == 7'd0) ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
+    wire [7:0] fbyte = capturing ? cap_byte : stat_byte;
     wire       fwriting = (fstate_reg != F_IDLE);
-    wire       flast = fwriting && (fidx_reg == flen);
+    wire       flast = fwriting && (fidx_reg == flen) && (half_reg || !capturing);
 
     // the queue's write port, registered to keep the byte multiplexer off the RAM's path
     reg [6:0] wr_addr_q = 7'd0;
@@ -340,7 +380,7 @@ module ccpu_top #(
     always @(posedge clk) begin
         wr_addr_q <= fidx_reg;
         wr_data_q <= fbyte;
-        wr_en_q <= fwriting;
+        wr_en_q <= fwriting && (half_reg || !capturing);
         wr_commit_q <= flast;
         wr_len_q <= flen + 7'd1;
     end
@@ -349,6 +389,7 @@ module ccpu_top #(
         done_reg <= 1'b0;
         if (rst) begin
             fstate_reg <= F_IDLE;
+            shift_reg <= 1'b0;
             cap_pending_reg <= 1'b0;
             status_due_reg <= 1'b1;
             status_timer_reg <= {STATUS_W{1'b0}};
@@ -381,6 +422,8 @@ module ccpu_top #(
             case (fstate_reg)
                 F_IDLE: begin
                     fidx_reg <= 7'd0;
+                    half_reg <= 1'b0;
+                    shift_reg <= 1'b0;
                     if (wr_commit_q) begin
                         // the last commit lands this clock: decide on `full` next clock
                     end else if (cap_pending_reg || frame_start) begin
@@ -405,12 +448,20 @@ module ccpu_top #(
                         fstate_reg <= F_STATUS;
                     end
                 end
-                default: begin
-                    fidx_reg <= fidx_reg + 7'd1;
+                F_CAPTURE: begin
+                    half_reg <= ~half_reg;
+                    if (half_reg) fidx_reg <= fidx_reg + 7'd1;
+                    else lo_reg <= nibble;
+                    shift_reg <= CAP_DATA_NEXT[{fidx_reg, half_reg}];
                     if (flast) begin
-                        done_reg <= (fstate_reg == F_CAPTURE);
+                        done_reg <= 1'b1;
+                        shift_reg <= 1'b0;
                         fstate_reg <= F_IDLE;
                     end
+                end
+                default: begin
+                    fidx_reg <= fidx_reg + 7'd1;
+                    if (flast) fstate_reg <= F_IDLE;
                 end
             endcase
         end

@@ -73,6 +73,23 @@ module cmd_rx #(
     wire bad_escape = esc_reg && (is_end || (rx_data != SLIP_ESC_END && rx_data != SLIP_ESC_ESC));
     wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
 
+    // each received byte is classified into registers first (bytes are a UART byte time apart,
+    // so esc_reg has settled by the next one): the buffer's enables start at registers
+    reg       in_valid_q = 1'b0;
+    reg [7:0] in_byte_q = 8'd0;
+    reg       in_end_q = 1'b0;        // END outside an escape: the frame is complete
+    reg       in_esc_q = 1'b0;        // ESC outside an escape
+    reg       in_bad_q = 1'b0;        // an escape not followed by ESC_END or ESC_ESC
+    reg       in_bad_end_q = 1'b0;    // ESC then END
+    always @(posedge clk) begin
+        in_valid_q <= rx_valid && !rst;
+        in_byte_q <= byte_in;
+        in_end_q <= is_end && !esc_reg;
+        in_esc_q <= is_esc && !esc_reg;
+        in_bad_q <= bad_escape;
+        in_bad_end_q <= bad_escape && is_end;
+    end
+
     // decoded fields of the frame in the buffer
     localparam [4:0] N_STATUS = CCPU_CMD_STATUS_LEN[4:0] + 5'd4;  // type, seq, body, crc
     localparam [4:0] N_MODE = CCPU_CMD_SET_MODE_LEN[4:0] + 5'd4;
@@ -86,8 +103,8 @@ module cmd_rx #(
     wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
     wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
 
-    // A frame is decided in two registered steps after its END (the next byte is at least a
-    // UART byte time away): first what it is, then applying it.
+    // A frame is decided in two registered steps after its END is classified (the next byte is
+    // at least a UART byte time away): first what it is, then applying it.
     reg decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
     reg apply_reg = 1'b0;      // classified: apply or refuse
     reg good_reg = 1'b0;
@@ -111,7 +128,18 @@ module cmd_rx #(
 
     wire accepted = good_reg && (is_status_reg || is_mode_reg || is_window_reg || is_config_reg);
 
+    // the windows: not reset, so the reset's fan-out stays off their enables
     integer l;
+    always @(posedge clk) begin
+        if (apply_reg && accepted && is_window_reg) begin
+            for (l = 0; l < LASERS; l = l + 1) begin
+                if (b0 == l[7:0]) begin
+                    lo_reg[l*W +: W] <= b1_4[W-1:0];
+                    hi_reg[l*W +: W] <= b5_8[W-1:0];
+                end
+            end
+        end
+    end
 
     always @(posedge clk) begin
         status_req_reg <= 1'b0;
@@ -140,38 +168,30 @@ module cmd_rx #(
                     timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
                                    ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
                 end
-                if (is_window_reg) begin
-                    for (l = 0; l < LASERS; l = l + 1) begin
-                        if (b0 == l[7:0]) begin
-                            lo_reg[l*W +: W] <= b1_4[W-1:0];
-                            hi_reg[l*W +: W] <= b5_8[W-1:0];
-                        end
-                    end
-                end
             end else begin
                 err_reg <= 1'b1;
             end
             n_reg <= 5'd0;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
-        end else if (rx_valid) begin
-            if (is_end && !esc_reg) begin
+        end else if (in_valid_q) begin
+            if (in_end_q) begin
                 // the frame is complete; an empty frame is idle line
                 if (n_reg != 0 || bad_reg) begin
                     decide_reg <= 1'b1;
                 end
-            end else if (is_esc && !esc_reg) begin
+            end else if (in_esc_q) begin
                 esc_reg <= 1'b1;
             end else begin
                 esc_reg <= 1'b0;
-                if (bad_escape || n_reg == MAX_BYTES[4:0]) begin
+                if (in_bad_q || n_reg == MAX_BYTES[4:0]) begin
                     bad_reg <= 1'b1;
                 end else begin
-                    buf_mem[n_reg[3:0]] <= byte_in;
+                    buf_mem[n_reg[3:0]] <= in_byte_q;
                     n_reg <= n_reg + 5'd1;
-                    crc_reg <= crc_byte(crc_reg, byte_in);
+                    crc_reg <= crc_byte(crc_reg, in_byte_q);
                 end
-                if (bad_escape && is_end) begin
+                if (in_bad_end_q) begin
                     // ESC then END: refuse the frame and start afresh
                     err_reg <= 1'b1;
                     n_reg <= 5'd0;

@@ -39,14 +39,13 @@ module frame_queue #(
 
     reg [SLOT_W:0]   wr_ptr_reg = {(SLOT_W+1){1'b0}};
     reg [SLOT_W:0]   rd_ptr_reg = {(SLOT_W+1){1'b0}};
-    reg [1:0]        rstate_reg = R_IDLE;
+    reg [1:0]        rstate_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
     reg [7:0]        idx_reg = 8'd0;        // payload byte being sent (seq is byte 1)
     reg [7:0]        seq_reg = 8'd0;
     reg [7:0]        out_data_reg = 8'd0;
     reg              out_valid_reg = 1'b0;
     reg              out_last_reg = 1'b0;
 
-    wire [SLOT_W:0] used = wr_ptr_reg - rd_ptr_reg;
     wire [SLOT_W-1:0] wr_slot = wr_ptr_reg[SLOT_W-1:0];
     wire [SLOT_W-1:0] rd_slot = rd_ptr_reg[SLOT_W-1:0];
     wire [6:0] rd_len = len_mem[rd_slot];
@@ -54,7 +53,22 @@ module frame_queue #(
     // byte k of the payload is slot byte k-1 for k >= 2 (seq is inserted at 1)
     wire [6:0] slot_addr_next = (idx_next == 8'd1) ? 7'd0 : idx_next[6:0] - 7'd1;
 
-    assign full = (used == SLOTS[SLOT_W:0]);
+    // full, registered from the pointers' next values, so it is exact and off the writer's path;
+    // a frame read out frees a slot (a write cannot fill the queue in the same clock), which
+    // keeps the reader's ready chain out of the pointer arithmetic
+    reg             full_reg = 1'b0;
+    wire            wr_advance = wr_commit && !full_reg;
+    wire            rd_advance = (rstate_reg == R_SEND) && out_ready && out_last_reg;
+    wire [SLOT_W:0] wr_ptr_next = wr_ptr_reg + {{SLOT_W{1'b0}}, wr_advance};
+    always @(posedge clk)
+        full_reg <= !rst && !rd_advance && (wr_ptr_next - rd_ptr_reg == SLOTS[SLOT_W:0]);
+    assign full = full_reg;
+
+    // a committed frame is waiting (the pointers differ), registered the same way for the reader
+    reg             waiting_reg = 1'b0;
+    wire [SLOT_W:0] rd_ptr_inc = rd_ptr_reg + 1'b1;
+    always @(posedge clk)
+        waiting_reg <= !rst && (rd_advance ? wr_ptr_next != rd_ptr_inc : wr_ptr_next != rd_ptr_reg);
     assign out_data = out_data_reg;
     assign out_valid = out_valid_reg;
     assign out_last = out_last_reg;
@@ -71,8 +85,8 @@ module frame_queue #(
     always @(posedge clk) begin
         if (rst) begin
             wr_ptr_reg <= {(SLOT_W+1){1'b0}};
-        end else if (wr_commit && !full) begin
-            wr_ptr_reg <= wr_ptr_reg + 1'b1;
+        end else begin
+            wr_ptr_reg <= wr_ptr_next;
         end
     end
 
@@ -84,7 +98,7 @@ module frame_queue #(
             seq_reg <= 8'd0;
         end else begin
             case (rstate_reg)
-                R_IDLE: if (used != 0) begin
+                R_IDLE: if (waiting_reg) begin
                     idx_reg <= 8'd0;
                     rd_addr_reg <= {rd_slot, 7'd0};
                     rstate_reg <= R_FETCH;

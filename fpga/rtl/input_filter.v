@@ -26,7 +26,9 @@ module input_filter #(
     reg [WIDTH-1:0]    rise_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    fall_reg = {WIDTH{1'b0}};
     reg [FILTER_W-1:0] held_mem [0:WIDTH-1];  // clocks the new level has held, per bit
-    reg                stale_reg = 1'b0;       // some held count may be non-zero
+    // some bit may differ from its level this clock: registered, so the skip is off the
+    // per-bit paths. A bit can only differ if it differed a clock ago or its synchroniser moved.
+    reg                work_reg = 1'b0;
     reg [FILTER_W-1:0] limit_reg = {FILTER_W{1'b0}};  // accept when held reaches this
 
     wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
@@ -43,6 +45,7 @@ module input_filter #(
     always @(posedge clk) begin
         meta_reg <= in_async;
         sync_reg <= meta_reg;
+        work_reg <= (differs != 0) || (meta_reg != sync_reg);
         limit_reg <= (min_width == 0) ? {FILTER_W{1'b0}} : min_width - 1'b1;
     end
 
@@ -52,8 +55,7 @@ module input_filter #(
         if (rst) begin
             level_reg <= {WIDTH{1'b0}};
             for (i = 0; i < WIDTH; i = i + 1) held_mem[i] <= {FILTER_W{1'b0}};
-        end else if (differs != 0 || stale_reg) begin
-            stale_reg <= (differs != 0);
+        end else if (work_reg) begin
             for (i = 0; i < WIDTH; i = i + 1) begin
                 if (!differs[i]) begin
                     held_mem[i] <= {FILTER_W{1'b0}};

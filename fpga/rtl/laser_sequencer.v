@@ -11,11 +11,20 @@
 // A window is extended while a pulse is still open (bounded by DRAIN_STEPS). A stalled motor,
 // a window that never comes, or a window without a pulse still yields a CAPTURE frame with flags,
 // and the machine moves on: no state waits without a bound.
+// For timing, every per-motor input is looked at through a register that follows active_reg a
+// clock behind (S_SEL waits for it after active_reg changes), the mode is decoded into
+// registers, window edges are registered equality tests, and the window and drain counters
+// count down to -1 so that their end is a sign bit, not a comparison.
+// Photodiode edges are taken only once the laser has been on for SWITCH_ON_CLOCKS (longer than
+// the input path's latency): a pulse already crossing the photodiode when the laser switches on
+// would start at the switch-on, not at the beam's edge. An acquisition window counts its
+// revolution from then, so a pulse cut by the switch-on comes round again before it closes.
 module laser_sequencer #(
     parameter integer LASERS = 3,
     parameter integer COUNTER_WIDTH = 32,
     parameter integer COUNTS_PER_REV = 20504,  // window length until a revolution is latched
-    parameter integer DRAIN_STEPS = 1024
+    parameter integer DRAIN_STEPS = 1024,
+    parameter integer SWITCH_ON_CLOCKS = 32  // > the photodiode input path's latency
 ) (
     input  wire                            clk,
     input  wire                            rst,
@@ -48,7 +57,13 @@ module laser_sequencer #(
     output wire [COUNTER_WIDTH-1:0]        start_count,
 
     output wire [LASERS-1:0]               laser_en,
-    output wire [$clog2(LASERS)-1:0]       active
+    output wire [$clog2(LASERS)-1:0]       active,
+
+    // the active motor's count, step and revolution count, registered: a clock behind
+    // `active` and the per-motor inputs (the photodiode captures use them too)
+    output wire [COUNTER_WIDTH-1:0]        active_count,
+    output wire                            active_step,
+    output wire [COUNTER_WIDTH-1:0]        active_rev
 );
 
     /* verilator lint_off UNUSEDPARAM */
@@ -59,9 +74,11 @@ module laser_sequencer #(
     localparam integer AI = $clog2(LASERS);
     localparam [AI-1:0] LAST_LASER = LASERS[AI-1:0] - 1'b1;
     localparam [3:0] S_IDLE = 4'd0, S_NEXT = 4'd1, S_PICK = 4'd2, S_ON = 4'd3, S_DRAIN = 4'd4,
-                     S_OFF = 4'd5, S_WRITE = 4'd6, S_WATCH = 4'd7, S_OPEN = 4'd8;
+                     S_OFF = 4'd5, S_WRITE = 4'd6, S_WATCH = 4'd7, S_OPEN = 4'd8, S_SEL = 4'd9;
+    localparam integer DW = $clog2(DRAIN_STEPS) + 1;  // drain counter with its sign bit
+    localparam integer GW = $clog2(SWITCH_ON_CLOCKS) + 1;
 
-    reg [3:0]        state_reg = S_IDLE;
+    reg [3:0]        state_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
     reg [AI-1:0]     active_reg = {AI{1'b0}};
     reg [LASERS-1:0] laser_en_reg = {LASERS{1'b0}};
     reg              clear_reg = 1'b0;
@@ -69,38 +86,109 @@ module laser_sequencer #(
     reg              tracking_reg = 1'b0;     // the current window is a tracking window
     reg [7:0]        flags_reg = 8'd0;
     reg [W-1:0]      start_count_reg = {W{1'b0}};
-    reg [W-1:0]      remaining_reg = {W{1'b0}};  // acquisition: steps left in the window
-    reg              missing_reg = 1'b0;          // tracking: report a window that never came
-    reg [15:0]       drain_reg = 16'd0;
+    wire [W:0]       remaining_reg;              // acquisition: steps left - 1, sign bit
+    reg              primed_reg = 1'b0;          // the window's first clock took the - 1
+    reg              missing_reg = 1'b0;         // tracking: report a window that never came
+    reg [DW-1:0]     drain_reg = {DW{1'b0}};     // steps of extension left - 1, sign bit
+    reg [GW-1:0]     guard_reg = {GW{1'b0}};     // switch-on clocks left - 1, sign bit
+    wire             listening = guard_reg[GW-1];
     reg [LASERS-1:0] served_reg = {LASERS{1'b0}};  // window already taken this pass
-    reg [2*LASERS-1:0] missed_reg = {(2*LASERS){1'b0}};  // beam-breaks since last served
+    // beam-breaks since last served, per laser as a thermometer: bit 2l one, bit 2l+1 two or more
+    reg [2*LASERS-1:0] missed_reg = {(2*LASERS){1'b0}};
 
-    wire [W-1:0] active_count = counts[active_reg*W +: W];
-    wire [W-1:0] active_rev = rev_counts[active_reg*W +: W];
-    wire         active_step = steps[active_reg];
-    wire         active_stalled = stalled[active_reg];
-    wire         tracking = (mode == CCPU_MODE_TRACKING);
+    // the mode, decoded a clock late (it changes only by command)
+    reg mode_acq_reg = 1'b0;
+    reg mode_track_reg = 1'b0;
+    always @(posedge clk) begin
+        mode_acq_reg <= (mode == CCPU_MODE_ACQUISITION);
+        mode_track_reg <= (mode == CCPU_MODE_TRACKING);
+    end
+    wire tracking = mode_track_reg;
+
+    // the active motor, registered
+    reg [W-1:0] act_count_reg = {W{1'b0}};
+    reg [W-1:0] act_rev_reg = {W{1'b0}};
+    reg         act_step_reg = 1'b0;
+    reg         act_illegal_reg = 1'b0;
+    reg         act_stalled_reg = 1'b0;
+    reg         act_zeroed_reg = 1'b0;
+    reg         act_rev_valid_reg = 1'b0;
+    reg         act_masked_reg = 1'b0;      // not enabled in laser_mask
+    reg         act_in_window_reg = 1'b0;
+    reg [LASERS-1:0] in_window = {LASERS{1'b0}};
+    always @(posedge clk) begin
+        act_count_reg <= counts[active_reg*W +: W];
+        act_rev_reg <= rev_counts[active_reg*W +: W];
+        act_step_reg <= steps[active_reg];
+        act_illegal_reg <= illegal[active_reg];
+        act_stalled_reg <= stalled[active_reg];
+        act_zeroed_reg <= zeroed[active_reg];
+        act_rev_valid_reg <= rev_valid[active_reg];
+        act_masked_reg <= !laser_mask[active_reg];
+        act_in_window_reg <= in_window[active_reg];
+    end
 
     assign capture_clear = clear_reg;
-    assign capture_accept = (state_reg == S_ON);
+    // registered for the captures' sake (their enables are far away): a clock late at both ends
+    reg accept_reg = 1'b0;
+    always @(posedge clk) accept_reg <= (state_reg == S_ON) && listening;
+    assign capture_accept = accept_reg;
     assign frame_start = start_reg;
     assign flags = flags_reg;
     assign start_count = start_count_reg;
     assign laser_en = laser_en_reg;
     assign active = active_reg;
+    assign active_count = act_count_reg;
+    assign active_step = act_step_reg;
+    assign active_rev = act_rev_reg;
 
     // tracking windows: [lo, hi), or wrapping past zero when lo > hi. Counts move one step at a
     // time, so a motor is inside its window from the clock its count equals lo until it
-    // equals hi: two equality tests instead of two magnitude comparisons per laser.
-    reg [LASERS-1:0] in_window = {LASERS{1'b0}};
+    // equals hi: two equality tests instead of two magnitude comparisons per laser, registered
+    // (the window follows the count two clocks behind).
+    reg [LASERS-1:0] at_lo_reg = {LASERS{1'b0}};
+    reg [LASERS-1:0] at_hi_reg = {LASERS{1'b0}};
     genvar g;
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : window
             wire [W-1:0] c = counts[g*W +: W];
             always @(posedge clk) begin
-                if (rst || c == win_hi[g*W +: W]) in_window[g] <= 1'b0;
-                else if (c == win_lo[g*W +: W]) in_window[g] <= 1'b1;
+                at_lo_reg[g] <= (c == win_lo[g*W +: W]);
+                at_hi_reg[g] <= (c == win_hi[g*W +: W]);
+                if (rst || at_hi_reg[g]) in_window[g] <= 1'b0;
+                else if (at_lo_reg[g]) in_window[g] <= 1'b1;
             end
+        end
+    endgenerate
+
+    // Acquisition window length: loaded in S_PICK with the revolution, less one in the first
+    // clock of S_ON (the switch-on, when no step counts), then less one a step; it turns
+    // negative at the revolution's last step. Down-counted in sections of 16 bits, each taking
+    // the borrow when every bit below it is zero, so no carry chain is longer than 17 bits.
+    localparam integer RW = W + 1;
+    localparam integer SEC = 16;
+    wire [W-1:0] window_len = act_rev_valid_reg ? act_rev_reg : COUNTS_PER_REV[W-1:0];
+    wire         rem_load = (state_reg == S_PICK);
+    wire         rem_dec = (state_reg == S_ON) && (listening ? act_step_reg : !primed_reg);
+    localparam integer NSEC = (RW / SEC > 0) ? RW / SEC : 1;
+    wire [RW-1:0] rem_load_value = {1'b0, window_len};
+    genvar i;
+    generate
+        for (i = 0; i < NSEC; i = i + 1) begin : remaining
+            localparam integer LO = i * SEC;
+            localparam integer SW = (i == NSEC - 1) ? RW - LO : SEC;  // the top takes the rest
+            reg [SW-1:0] sec_reg = {SW{1'b0}};
+            wire         borrow_in;
+            if (i == 0) begin : lowest
+                assign borrow_in = 1'b1;
+            end else begin : upper
+                assign borrow_in = ~|remaining_reg[LO-1:0];
+            end
+            always @(posedge clk) begin
+                if (rem_load) sec_reg <= rem_load_value[LO +: SW];
+                else if (rem_dec && borrow_in) sec_reg <= sec_reg - 1'b1;
+            end
+            assign remaining_reg[LO +: SW] = sec_reg;
         end
     endgenerate
 
@@ -128,7 +216,27 @@ module laser_sequencer #(
         end
     end
 
-    integer m;
+    // which window the machine takes in S_WATCH (the same conditions as there)
+    wire watching = (state_reg == S_WATCH) && tracking;
+    wire take_open = watching && open_found;
+    wire take_miss = watching && !open_found && miss_found;
+    generate
+        for (g = 0; g < LASERS; g = g + 1) begin : served_missed
+            wire taken = (take_open && open_pick == g) || (take_miss && miss_pick == g);
+            always @(posedge clk) begin
+                if (rst) begin
+                    served_reg[g] <= 1'b0;
+                    missed_reg[2*g +: 2] <= 2'd0;
+                end else begin
+                    if (take_open && open_pick == g) served_reg[g] <= 1'b1;
+                    else if (!in_window[g] && !laser_en_reg[g]) served_reg[g] <= 1'b0;
+                    if (taken || !tracking) missed_reg[2*g +: 2] <= 2'd0;
+                    else if (beam_rise[g]) missed_reg[2*g +: 2] <= {missed_reg[2*g], 1'b1};
+                end
+            end
+        end
+    endgenerate
+
     always @(posedge clk) begin
         clear_reg <= 1'b0;
         start_reg <= 1'b0;
@@ -136,45 +244,38 @@ module laser_sequencer #(
             state_reg <= S_IDLE;
             active_reg <= {AI{1'b0}};
             laser_en_reg <= {LASERS{1'b0}};
-            served_reg <= {LASERS{1'b0}};
-            missed_reg <= {(2*LASERS){1'b0}};
         end else begin
-            // windows and beam-breaks only change when a motor steps
-            if (steps != 0 || beam_rise != 0) begin
-                for (m = 0; m < LASERS; m = m + 1) begin
-                    if (!in_window[m] && !(laser_en_reg[m])) served_reg[m] <= 1'b0;
-                    if (!tracking) missed_reg[2*m +: 2] <= 2'd0;
-                    else if (beam_rise[m] && missed_reg[2*m +: 2] != 2'd3)
-                        missed_reg[2*m +: 2] <= missed_reg[2*m +: 2] + 2'd1;
-                end
-            end
             case (state_reg)
                 S_IDLE: begin
                     laser_en_reg <= {LASERS{1'b0}};
-                    if (mode == CCPU_MODE_ACQUISITION) state_reg <= S_NEXT;
+                    if (mode_acq_reg) state_reg <= S_NEXT;
                     else if (tracking) state_reg <= S_WATCH;
                 end
                 S_NEXT: begin
                     active_reg <= (active_reg == LAST_LASER) ? {AI{1'b0}} : active_reg + 1'b1;
-                    state_reg <= S_PICK;
+                    tracking_reg <= 1'b0;
+                    state_reg <= S_SEL;
+                end
+                S_SEL: begin
+                    // active_reg changed last clock: the act_* registers follow it now
+                    state_reg <= tracking_reg ? S_OPEN : S_PICK;
                 end
                 S_PICK: begin
                     flags_reg <= 8'd0;
-                    tracking_reg <= 1'b0;
-                    start_count_reg <= active_count;
-                    if (mode != CCPU_MODE_ACQUISITION) begin
+                    start_count_reg <= act_count_reg;
+                    primed_reg <= 1'b0;
+                    if (!mode_acq_reg) begin
                         state_reg <= S_IDLE;
-                    end else if (!laser_mask[active_reg]) begin
+                    end else if (act_masked_reg) begin
                         state_reg <= S_NEXT;
-                    end else if (active_stalled) begin
+                    end else if (act_stalled_reg) begin
                         flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                         clear_reg <= 1'b1;
                         state_reg <= S_OFF;
-                    end else if (zeroed[active_reg]) begin
+                    end else if (act_zeroed_reg) begin
                         clear_reg <= 1'b1;
                         laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
-                        remaining_reg <= rev_valid[active_reg] ? active_rev
-                                                               : COUNTS_PER_REV[W-1:0];
+                        guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
                         state_reg <= S_ON;
                     end
                     // else: the motor has not passed its beam-break yet; it will, or it stalls
@@ -188,47 +289,46 @@ module laser_sequencer #(
                         state_reg <= S_IDLE;
                     end else if (open_found) begin
                         active_reg <= open_pick;
-                        served_reg[open_pick] <= 1'b1;
-                        missed_reg[2*open_pick +: 2] <= 2'd0;
                         missing_reg <= 1'b0;
-                        state_reg <= S_OPEN;
+                        state_reg <= S_SEL;
                     end else if (miss_found) begin
                         active_reg <= miss_pick;
-                        missed_reg[2*miss_pick +: 2] <= 2'd0;
                         missing_reg <= 1'b1;
-                        state_reg <= S_OPEN;
+                        state_reg <= S_SEL;
                     end
                 end
                 S_OPEN: begin
                     // active_reg is settled: its count is the window's start
-                    start_count_reg <= active_count;
+                    start_count_reg <= act_count_reg;
                     clear_reg <= 1'b1;
                     if (missing_reg) begin
                         flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
                         state_reg <= S_OFF;
                     end else begin
                         laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
+                        guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
                         state_reg <= S_ON;
                     end
                 end
                 S_ON: begin
-                    if (active_step) remaining_reg <= remaining_reg - 1'b1;
-                    if (illegal[active_reg]) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
-                    drain_reg <= 16'd0;
-                    if (active_stalled) begin
+                    if (!listening) guard_reg <= guard_reg - 1'b1;
+                    primed_reg <= 1'b1;
+                    if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
+                    drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
+                    if (act_stalled_reg) begin
                         flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                         state_reg <= S_DRAIN;
-                    end else if (tracking_reg ? !in_window[active_reg]
-                                              : (remaining_reg == {W{1'b0}})) begin
+                    end else if (tracking_reg ? !act_in_window_reg
+                                              : (primed_reg && remaining_reg[W])) begin
                         state_reg <= S_DRAIN;
                     end
                 end
                 S_DRAIN: begin
-                    if (active_step) drain_reg <= drain_reg + 16'd1;
-                    if (illegal[active_reg]) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
+                    if (act_step_reg) drain_reg <= drain_reg - 1'b1;
+                    if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                     if (!capture_busy) begin
                         state_reg <= S_OFF;
-                    end else if (drain_reg >= DRAIN_STEPS[15:0] || active_stalled) begin
+                    end else if (drain_reg[DW-1] || act_stalled_reg) begin
                         flags_reg[CCPU_CAPTURE_FLAG_DRAIN_CUT[2:0]] <= 1'b1;
                         state_reg <= S_OFF;
                     end

@@ -6,6 +6,11 @@
 // it records the clocks between the two steps around the edge (span), so the host can
 // interpolate: angle = count + dt / span (in counts). Several pulses in one window (a reflection)
 // are counted, and the widest pulse, measured in encoder steps, is kept.
+// The frame writer reads the result by shifting it out four bits at a time (ccpu_top chains the
+// fields of all photodiodes in frame order): each field is a shift register with a nibble in
+// and out, so reading costs a 2:1 multiplexer in front of each result flip-flop instead of a
+// wide byte multiplexer. Fields are zero after a full read; COUNTER_WIDTH and TIME_W are
+// multiples of 4.
 module photo_capture #(
     parameter integer COUNTER_WIDTH = 32,
     parameter integer TIME_W = 16
@@ -19,6 +24,13 @@ module photo_capture #(
     input  wire [COUNTER_WIDTH-1:0] count,        // active motor's angle count
     input  wire                     step,         // active motor's encoder step
     input  wire [TIME_W-1:0]        since_step,   // clocks since the active motor's last step
+
+    // read-out: while shift is high every field moves one nibble towards its low end, taking
+    // shift_in[4k +: 4] at the top; fields k = rise_count, fall_count, rise_dt, rise_span,
+    // fall_dt, fall_span, pulses (4 bits). Nothing else changes a result while shifting.
+    input  wire                     shift,
+    input  wire [27:0]              shift_in,
+    output wire [27:0]              shift_out,
 
     output wire                     busy,         // a pulse or a span is still open
     output wire                     hit,          // at least one whole pulse was captured
@@ -41,7 +53,7 @@ module photo_capture #(
 
     // the widest whole pulse so far
     reg                     hit_reg = 1'b0;
-    reg [2:0]               pulses_reg = 3'd0;
+    reg [3:0]               pulses_reg = 4'd0;  // saturates at 7; bit 3 carries read-out data
     reg [COUNTER_WIDTH-1:0] rise_count_reg = {COUNTER_WIDTH{1'b0}};
     reg [COUNTER_WIDTH-1:0] fall_count_reg = {COUNTER_WIDTH{1'b0}};
     reg [TIME_W-1:0]        rise_dt_reg = {TIME_W{1'b0}};
@@ -61,7 +73,9 @@ module photo_capture #(
 
     assign busy = open_reg || cur_span_wait_reg || rise_span_wait_reg || fall_span_wait_reg;
     assign hit = hit_reg;
-    assign pulses = pulses_reg;
+    assign pulses = pulses_reg[2:0];
+    assign shift_out = {pulses_reg[3:0], fall_span_reg[3:0], fall_dt_reg[3:0], rise_span_reg[3:0],
+                        rise_dt_reg[3:0], fall_count_reg[3:0], rise_count_reg[3:0]};
     assign rise_count = rise_count_reg;
     assign fall_count = fall_count_reg;
     assign rise_dt = rise_dt_reg;
@@ -69,57 +83,85 @@ module photo_capture #(
     assign fall_dt = fall_dt_reg;
     assign fall_span = fall_span_reg;
 
-    // the pulse in progress
+    // The control state (open, waits, hit, pulses) obeys rst and clear; the data registers do
+    // not, so their enables are a single LUT away from registers (a clear only matters through
+    // open_reg and hit_reg: data loaded in a clear's clock is never used).
+    wire opening = pd_rise && accept;
+    wire taking = closing && widest;  // this pulse replaces the widest so far
+
+    // the pulse in progress: control
     always @(posedge clk) begin
         if (rst || clear) begin
             open_reg <= 1'b0;
             cur_span_wait_reg <= 1'b0;
-        end else if (pd_rise && accept) begin
+        end else if (opening) begin
             open_reg <= 1'b1;
-            cur_rise_count_reg <= count;
-            cur_rise_dt_reg <= since_step;
-            cur_rise_span_reg <= since_step;
             cur_span_wait_reg <= ~step;
-            cur_width_reg <= 12'd0;
         end else begin
             if (closing) open_reg <= 1'b0;
-            if (step) begin
-                if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
-                cur_span_wait_reg <= 1'b0;
-                if (open_reg && cur_width_reg != 12'hFFF) cur_width_reg <= cur_width_reg + 12'd1;
-            end
+            if (step) cur_span_wait_reg <= 1'b0;
         end
     end
 
-    // the widest whole pulse
+    // the pulse in progress: data
+    always @(posedge clk) begin
+        if (opening) begin
+            cur_rise_count_reg <= count;
+            cur_rise_dt_reg <= since_step;
+            cur_rise_span_reg <= since_step;
+            cur_width_reg <= 12'd0;
+        end else if (step) begin
+            if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
+            if (open_reg && cur_width_reg != 12'hFFF) cur_width_reg <= cur_width_reg + 12'd1;
+        end
+    end
+
+    // the widest whole pulse: control
     always @(posedge clk) begin
         if (rst || clear) begin
             hit_reg <= 1'b0;
-            pulses_reg <= 3'd0;
+            pulses_reg <= 4'd0;
+            rise_span_wait_reg <= 1'b0;
+            fall_span_wait_reg <= 1'b0;
+        end else if (shift) begin
+            pulses_reg <= shift_in[27:24];
+            // the spans being read are final: a later step must not write into the shifted data
             rise_span_wait_reg <= 1'b0;
             fall_span_wait_reg <= 1'b0;
         end else begin
             if (step) begin
-                if (rise_span_wait_reg) rise_span_reg <= since_step;
-                if (fall_span_wait_reg) fall_span_reg <= since_step;
                 rise_span_wait_reg <= 1'b0;
                 fall_span_wait_reg <= 1'b0;
             end
-            if (closing) begin
-                if (pulses_reg != 3'd7) pulses_reg <= pulses_reg + 3'd1;
-                if (widest) begin
-                    hit_reg <= 1'b1;
-                    width_reg <= cur_width_reg;
-                    rise_count_reg <= cur_rise_count_reg;
-                    rise_dt_reg <= cur_rise_dt_reg;
-                    rise_span_reg <= (step && cur_span_wait_reg) ? since_step : cur_rise_span_reg;
-                    rise_span_wait_reg <= cur_span_wait_reg && !step;
-                    fall_count_reg <= count;
-                    fall_dt_reg <= since_step;
-                    fall_span_reg <= since_step;
-                    fall_span_wait_reg <= ~step;
-                end
+            if (closing && pulses_reg != 4'd7) pulses_reg <= pulses_reg + 4'd1;
+            if (taking) begin
+                hit_reg <= 1'b1;
+                rise_span_wait_reg <= cur_span_wait_reg && !step;
+                fall_span_wait_reg <= ~step;
             end
+        end
+    end
+
+    // the widest whole pulse: data, shifted out by the frame writer
+    always @(posedge clk) begin
+        if (shift) begin
+            rise_count_reg <= {shift_in[3:0], rise_count_reg[COUNTER_WIDTH-1:4]};
+            fall_count_reg <= {shift_in[7:4], fall_count_reg[COUNTER_WIDTH-1:4]};
+            rise_dt_reg <= {shift_in[11:8], rise_dt_reg[TIME_W-1:4]};
+            rise_span_reg <= {shift_in[15:12], rise_span_reg[TIME_W-1:4]};
+            fall_dt_reg <= {shift_in[19:16], fall_dt_reg[TIME_W-1:4]};
+            fall_span_reg <= {shift_in[23:20], fall_span_reg[TIME_W-1:4]};
+        end else if (taking) begin
+            width_reg <= cur_width_reg;
+            rise_count_reg <= cur_rise_count_reg;
+            rise_dt_reg <= cur_rise_dt_reg;
+            rise_span_reg <= (step && cur_span_wait_reg) ? since_step : cur_rise_span_reg;
+            fall_count_reg <= count;
+            fall_dt_reg <= since_step;
+            fall_span_reg <= since_step;
+        end else if (step) begin
+            if (rise_span_wait_reg) rise_span_reg <= since_step;
+            if (fall_span_wait_reg) fall_span_reg <= since_step;
         end
     end
 

@@ -27,20 +27,23 @@ module uart_tx #(
     reg [3:0]       bits_reg = 4'd0;     // bits still to send, start and stop included
     reg [8:0]       shift_reg = 9'h1FF;  // {stop, data[7:0]}: the next bits, LSB first
     reg             txd_reg = 1'b1;
+    reg             idle_reg = 1'b1;     // bits_reg == 0, registered for the ready chain
 
-    assign in_ready = (bits_reg == 4'd0);
+    assign in_ready = idle_reg;
     assign txd = txd_reg;
-    assign busy = (bits_reg != 4'd0);
+    assign busy = !idle_reg;
 
     always @(posedge clk) begin
         if (rst) begin
             bits_reg <= 4'd0;
+            idle_reg <= 1'b1;
             div_reg <= 0;
             txd_reg <= 1'b1;
-        end else if (bits_reg == 4'd0) begin
+        end else if (idle_reg) begin
             if (in_valid) begin
                 shift_reg <= {1'b1, in_data};
                 bits_reg <= 4'd10;
+                idle_reg <= 1'b0;
                 div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
                 txd_reg <= 1'b0;
             end
@@ -49,6 +52,7 @@ module uart_tx #(
         end else begin
             div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
             bits_reg <= bits_reg - 4'd1;
+            idle_reg <= (bits_reg == 4'd1);
             shift_reg <= {1'b1, shift_reg[8:1]};
             txd_reg <= shift_reg[0];  // 1s shift in, so the stop bit and idle follow the data
         end

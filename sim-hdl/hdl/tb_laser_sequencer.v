@@ -7,7 +7,8 @@
 module tb_laser_sequencer #(
     parameter integer CLK_HZ = 48_000_000,
     parameter integer REV = 200,
-    parameter integer HIT_W = 6
+    parameter integer HIT_W = 6,
+    parameter integer SWITCH_ON = 32
 ) (
     input  wire        rst,
     input  wire [7:0]  mode,
@@ -25,6 +26,7 @@ module tb_laser_sequencer #(
     output wire [95:0] counts,
     output wire [2:0]  pulses,
     output wire [31:0] rise_count,
+    output wire [31:0] active_rev,
     output reg         clk
 );
     localparam real HALF_PERIOD_NS = 500_000_000.0 / CLK_HZ;
@@ -75,11 +77,19 @@ module tb_laser_sequencer #(
     wire [7:0]  act_hit = hit_at[8*active +: 8];
     wire        lit = laser_en[active] && act_hit != 8'hFF
                       && act_count >= {24'd0, act_hit} && act_count < {24'd0, act_hit} + HIT_W;
+    // the capture sees the sequencer's registered view of the active motor, a clock behind the
+    // motors, so the receiver's edges are delayed by that clock too (as in ccpu_top)
+    wire [31:0] seq_count;
+    wire        seq_step;
     reg         lit_reg = 1'b0;
+    reg         rise_reg = 1'b0;
+    reg         fall_reg = 1'b0;
     reg [15:0]  since_step = 16'd1;
     always @(posedge clk) begin
         lit_reg <= lit;
-        since_step <= steps[active] ? 16'd1 : since_step + 16'd1;
+        rise_reg <= lit & ~lit_reg;
+        fall_reg <= ~lit & lit_reg;
+        since_step <= seq_step ? 16'd1 : since_step + 16'd1;
     end
 
     wire clear;
@@ -89,7 +99,8 @@ module tb_laser_sequencer #(
     wire frame_done = (done_delay == 4'd1);
     always @(posedge clk) done_delay <= frame_start ? 4'd4 : (done_delay != 0 ? done_delay - 1 : 0);
 
-    laser_sequencer #(.LASERS(3), .COUNTER_WIDTH(32), .COUNTS_PER_REV(REV), .DRAIN_STEPS(16)) dut (
+    laser_sequencer #(.LASERS(3), .COUNTER_WIDTH(32), .COUNTS_PER_REV(REV), .DRAIN_STEPS(16),
+                      .SWITCH_ON_CLOCKS(SWITCH_ON)) dut (
         .clk(clk), .rst(rst), .mode(mode), .laser_mask(laser_mask),
         .zeroed(zeroed), .stalled(stalled), .rev_valid(zeroed), .steps(steps),
         .beam_rise(beam_rise), .illegal(3'd0), .counts(counts),
@@ -97,14 +108,16 @@ module tb_laser_sequencer #(
         .capture_busy(busy), .capture_hit(hit), .capture_reflection(pulses > 3'd1),
         .capture_clear(clear), .capture_accept(accept), .frame_start(frame_start),
         .frame_done(frame_done), .flags(flags), .start_count(start_count),
-        .laser_en(laser_en), .active(active)
+        .laser_en(laser_en), .active(active), .active_count(seq_count), .active_step(seq_step),
+        .active_rev(active_rev)
     );
 
     /* verilator lint_off PINCONNECTEMPTY */
     photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) cap (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
-        .pd_rise(lit & ~lit_reg), .pd_fall(~lit & lit_reg), .count(act_count),
-        .step(steps[active]), .since_step(since_step), .busy(busy), .hit(hit), .pulses(pulses),
+        .pd_rise(rise_reg), .pd_fall(fall_reg), .count(seq_count),
+        .step(seq_step), .since_step(since_step), .shift(1'b0), .shift_in(28'd0),
+        .shift_out(), .busy(busy), .hit(hit), .pulses(pulses),
         .rise_count(rise_count), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(),
         .fall_span()
     );

@@ -11,6 +11,9 @@ module tb_photo_capture #(
     input  wire        clear,
     input  wire        accept,
     input  wire        pd,
+    input  wire        shift,
+    input  wire [27:0] shift_in,
+    output wire [27:0] shift_out,
     output reg  [31:0] count,
     output reg  [15:0] since_step,
     output wire        busy,
@@ -45,7 +48,8 @@ module tb_photo_capture #(
     photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) dut (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
         .pd_rise(pd & ~pd_reg), .pd_fall(~pd & pd_reg), .count(count), .step(step),
-        .since_step(since_step), .busy(busy), .hit(hit), .pulses(pulses),
+        .since_step(since_step), .shift(shift), .shift_in(shift_in), .shift_out(shift_out),
+        .busy(busy), .hit(hit), .pulses(pulses),
         .rise_count(rise_count), .fall_count(fall_count), .rise_dt(rise_dt),
         .rise_span(rise_span), .fall_dt(fall_dt), .fall_span(fall_span)
     );
