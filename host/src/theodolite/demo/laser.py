@@ -106,7 +106,8 @@ def build(cfg: LaserConfig, logs: Path) -> str:
     if cfg.check_simulator:
         requests.append(_check_request(cfg))
     done = []
-    for k, req in enumerate(requests):
+    builds = {(r.simulator, r.lines, r.clocks_per_count): r for r in requests}  # one per build
+    for k, req in enumerate(builds.values()):
         start = time.perf_counter()
         sim_build(req, logs / f"build-{k + 1}-{req.simulator}.log")
         seconds = time.perf_counter() - start
