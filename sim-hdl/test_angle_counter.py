@@ -60,6 +60,14 @@ async def counts_down_and_wraps(dut):
     await tb.steps(3, up=0)
     width = int(dut.COUNTER_WIDTH.value)
     assert int(dut.count.value) == (1 << width) - 3
+    await tb.steps(5, up=1)  # back up through zero: the carry crosses every section
+    assert int(dut.count.value) == 2
+    await tb.steps(2, up=0)
+    assert int(dut.count.value) == 0
+    await tb.pulse("beam_rise", step=1, up=0)  # restarts at -1: the flags restart with it
+    assert int(dut.count.value) == (1 << width) - 1
+    await tb.steps(1, up=1)
+    assert int(dut.count.value) == 0
 
 
 @cocotb.test()
@@ -71,10 +79,12 @@ async def no_beam_break_within_the_timeout_is_a_stall(dut):
         await tb.pulse("tick_us")
     assert int(dut.stalled.value) == 0
     await tb.pulse("tick_us")
-    await ClockCycles(dut.clk, 2)  # the flag is registered
+    await ClockCycles(dut.clk, 2)  # the comparison is registered in two steps
+    assert int(dut.stalled.value) == 0
+    await ClockCycles(dut.clk, 1)
     assert int(dut.stalled.value) == 1
     await tb.pulse("beam_rise")
-    await ClockCycles(dut.clk, 2)
+    await ClockCycles(dut.clk, 3)
     assert int(dut.stalled.value) == 0
 
 

@@ -6,8 +6,8 @@
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
 // ticks; a motor without a beam-break for timeout_us is reported as stalled.
 // The count is kept in sections of SEC (16) bits: a section steps when every bit below it carries
-// (all ones counting up, all zeros counting down), decided from the registers, so no carry
-// chain is longer than SEC bits (a 32-bit chain alone is too slow for the 48 MHz build).
+// (all ones counting up, all zeros counting down), kept in flags updated with each step, so no
+// carry chain is longer than SEC bits (a 32-bit chain alone is too slow for the 48 MHz build).
 module angle_counter #(
     parameter integer COUNTER_WIDTH = 32,
     parameter integer AGE_W = 24
@@ -45,7 +45,17 @@ module angle_counter #(
     assign rev_valid = rev_valid_reg;
     assign stalled = stalled_reg;
 
-    always @(posedge clk) stalled_reg <= (age_reg >= timeout_us);
+    // age >= timeout in two registered halves (a clock late), so no carry chain is 24 long
+    localparam integer HALF = AGE_W / 2;
+    reg age_hi_gt_reg = 1'b0;
+    reg age_hi_eq_reg = 1'b0;
+    reg age_lo_ge_reg = 1'b0;
+    always @(posedge clk) begin
+        age_hi_gt_reg <= age_reg[AGE_W-1:HALF] > timeout_us[AGE_W-1:HALF];
+        age_hi_eq_reg <= age_reg[AGE_W-1:HALF] == timeout_us[AGE_W-1:HALF];
+        age_lo_ge_reg <= age_reg[HALF-1:0] >= timeout_us[HALF-1:0];
+        stalled_reg <= age_hi_gt_reg || (age_hi_eq_reg && age_lo_ge_reg);
+    end
 
     localparam integer NSEC = (COUNTER_WIDTH / SEC > 0) ? COUNTER_WIDTH / SEC : 1;
     genvar i;
@@ -59,7 +69,21 @@ module angle_counter #(
             if (i == 0) begin : lowest
                 assign carry_in = 1'b1;
             end else begin : upper
-                assign carry_in = up ? &count_now[LO-1:0] : ~|count_now[LO-1:0];
+                // whether the bits below are all ones / all zeros, kept in registers from the
+                // step being counted (so the decision is one LUT from registers)
+                wire [LO-1:0] below = count_now[LO-1:0];
+                reg           ones_reg = 1'b0;
+                reg           zeros_reg = 1'b1;
+                always @(posedge clk) begin
+                    if (rst || beam_rise) begin
+                        ones_reg <= step && !up && !rst;  // the count restarts at delta
+                        zeros_reg <= !step || rst;
+                    end else if (step) begin
+                        ones_reg <= up ? (below == {{(LO-1){1'b1}}, 1'b0}) : (below == {LO{1'b0}});
+                        zeros_reg <= up ? (below == {LO{1'b1}}) : (below == {{(LO-1){1'b0}}, 1'b1});
+                    end
+                end
+                assign carry_in = up ? ones_reg : zeros_reg;
             end
             always @(posedge clk) begin
                 if (rst) sec_reg <= {SW{1'b0}};

@@ -369,7 +369,13 @@ module ccpu_top #(
     wire [7:0] cap_byte = (fidx_reg == 7'd0) ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
     wire [7:0] fbyte = capturing ? cap_byte : stat_byte;
     wire       fwriting = (fstate_reg != F_IDLE);
-    wire       flast = fwriting && (fidx_reg == flen) && (half_reg || !capturing);
+    // the frame's last slot, registered: known a slot ahead since the slots count up one by one
+    reg        flast_reg = 1'b0;
+    wire       flast = flast_reg;
+    always @(posedge clk) begin
+        flast_reg <= !rst && ((capturing && fidx_reg == CAP_BYTES[6:0] && !half_reg)
+                    || (fstate_reg == F_STATUS && fidx_reg == STAT_BYTES[6:0] - 7'd1));
+    end
 
     // the queue's write port, registered to keep the byte multiplexer off the RAM's path
     reg [6:0] wr_addr_q = 7'd0;
@@ -387,6 +393,70 @@ module ccpu_top #(
 
     always @(posedge clk) begin
         done_reg <= 1'b0;
+        if (frame_start) cap_pending_reg <= 1'b1;
+        illegal_sticky_reg <= illegal_sticky_reg | illegal;
+        if (cmd_ok) cmds_ok_reg <= cmds_ok_reg + 8'd1;
+        if (cmd_error) begin
+            cmd_errors_reg <= cmd_errors_reg + 8'd1;
+            cmd_err_sticky_reg <= 1'b1;
+        end
+        stalled_seen_reg <= stalled;
+        if (tick_us_reg) begin
+            if (status_timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1) begin
+                status_timer_reg <= {STATUS_W{1'b0}};
+                status_due_reg <= 1'b1;
+            end else begin
+                status_timer_reg <= status_timer_reg + 1'b1;
+            end
+        end
+        if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
+
+        case (fstate_reg)
+            F_IDLE: begin
+                fidx_reg <= 7'd0;
+                half_reg <= 1'b0;
+                shift_reg <= 1'b0;
+                if (wr_commit_q) begin
+                    // the last commit lands this clock: decide on `full` next clock
+                end else if (cap_pending_reg || frame_start) begin
+                    cap_pending_reg <= 1'b0;
+                    if (queue_full) begin
+                        dropped_reg <= dropped_reg + 8'd1;
+                        dropped_sticky_reg <= 1'b1;
+                        done_reg <= 1'b1;
+                    end else begin
+                        fstate_reg <= F_CAPTURE;
+                    end
+                end else if (status_due_reg && !queue_full) begin
+                    status_due_reg <= 1'b0;
+                    status_faults_reg <= 16'd0;
+                    status_faults_reg[LASERS-1:0] <= stalled;
+                    status_faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
+                    status_faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
+                    status_faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
+                    illegal_sticky_reg <= {LASERS{1'b0}};
+                    dropped_sticky_reg <= 1'b0;
+                    cmd_err_sticky_reg <= 1'b0;
+                    fstate_reg <= F_STATUS;
+                end
+            end
+            F_CAPTURE: begin
+                half_reg <= ~half_reg;
+                if (half_reg) fidx_reg <= fidx_reg + 7'd1;
+                else lo_reg <= nibble;
+                shift_reg <= CAP_DATA_NEXT[{fidx_reg, half_reg}];
+                if (flast) begin
+                    done_reg <= 1'b1;
+                    shift_reg <= 1'b0;
+                    fstate_reg <= F_IDLE;
+                end
+            end
+            default: begin
+                fidx_reg <= fidx_reg + 7'd1;
+                if (flast) fstate_reg <= F_IDLE;
+            end
+        endcase
+        // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
             fstate_reg <= F_IDLE;
             shift_reg <= 1'b0;
@@ -400,70 +470,6 @@ module ccpu_top #(
             cmds_ok_reg <= 8'd0;
             cmd_errors_reg <= 8'd0;
             dropped_reg <= 8'd0;
-        end else begin
-            if (frame_start) cap_pending_reg <= 1'b1;
-            illegal_sticky_reg <= illegal_sticky_reg | illegal;
-            if (cmd_ok) cmds_ok_reg <= cmds_ok_reg + 8'd1;
-            if (cmd_error) begin
-                cmd_errors_reg <= cmd_errors_reg + 8'd1;
-                cmd_err_sticky_reg <= 1'b1;
-            end
-            stalled_seen_reg <= stalled;
-            if (tick_us_reg) begin
-                if (status_timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1) begin
-                    status_timer_reg <= {STATUS_W{1'b0}};
-                    status_due_reg <= 1'b1;
-                end else begin
-                    status_timer_reg <= status_timer_reg + 1'b1;
-                end
-            end
-            if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
-
-            case (fstate_reg)
-                F_IDLE: begin
-                    fidx_reg <= 7'd0;
-                    half_reg <= 1'b0;
-                    shift_reg <= 1'b0;
-                    if (wr_commit_q) begin
-                        // the last commit lands this clock: decide on `full` next clock
-                    end else if (cap_pending_reg || frame_start) begin
-                        cap_pending_reg <= 1'b0;
-                        if (queue_full) begin
-                            dropped_reg <= dropped_reg + 8'd1;
-                            dropped_sticky_reg <= 1'b1;
-                            done_reg <= 1'b1;
-                        end else begin
-                            fstate_reg <= F_CAPTURE;
-                        end
-                    end else if (status_due_reg && !queue_full) begin
-                        status_due_reg <= 1'b0;
-                        status_faults_reg <= 16'd0;
-                        status_faults_reg[LASERS-1:0] <= stalled;
-                        status_faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
-                        status_faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
-                        status_faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
-                        illegal_sticky_reg <= {LASERS{1'b0}};
-                        dropped_sticky_reg <= 1'b0;
-                        cmd_err_sticky_reg <= 1'b0;
-                        fstate_reg <= F_STATUS;
-                    end
-                end
-                F_CAPTURE: begin
-                    half_reg <= ~half_reg;
-                    if (half_reg) fidx_reg <= fidx_reg + 7'd1;
-                    else lo_reg <= nibble;
-                    shift_reg <= CAP_DATA_NEXT[{fidx_reg, half_reg}];
-                    if (flast) begin
-                        done_reg <= 1'b1;
-                        shift_reg <= 1'b0;
-                        fstate_reg <= F_IDLE;
-                    end
-                end
-                default: begin
-                    fidx_reg <= fidx_reg + 7'd1;
-                    if (flast) fstate_reg <= F_IDLE;
-                end
-            endcase
         end
     end
 

@@ -81,8 +81,13 @@ module cmd_rx #(
     reg       in_esc_q = 1'b0;        // ESC outside an escape
     reg       in_bad_q = 1'b0;        // an escape not followed by ESC_END or ESC_ESC
     reg       in_bad_end_q = 1'b0;    // ESC then END
+    reg [MAX_BYTES-1:0] in_store_q = {MAX_BYTES{1'b0}};  // one-hot: the buffer byte it goes to
+    wire      in_data = !(is_end && !esc_reg) && !(is_esc && !esc_reg);
     always @(posedge clk) begin
-        in_valid_q <= rx_valid && !rst;
+        in_store_q <= {MAX_BYTES{1'b0}};
+        if (rx_valid && in_data && !bad_escape && n_reg != MAX_BYTES[4:0])
+            in_store_q[n_reg[3:0]] <= 1'b1;
+        in_valid_q <= rx_valid;
         in_byte_q <= byte_in;
         in_end_q <= is_end && !esc_reg;
         in_esc_q <= is_esc && !esc_reg;
@@ -107,31 +112,38 @@ module cmd_rx #(
     // at least a UART byte time away): first what it is, then applying it.
     reg decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
     reg apply_reg = 1'b0;      // classified: apply or refuse
-    reg good_reg = 1'b0;
-    reg is_status_reg = 1'b0;
+    reg is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that command
     reg is_mode_reg = 1'b0;
     reg is_window_reg = 1'b0;
     reg is_config_reg = 1'b0;
 
+    wire good = !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
     always @(posedge clk) begin
         apply_reg <= decide_reg;
         if (decide_reg) begin
-            good_reg <= !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
-            is_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
-            is_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE
+            is_status_reg <= good && f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
+            is_mode_reg <= good && f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE
                            && b0 <= CCPU_MODE_TRACKING;
-            is_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW
+            is_window_reg <= good && f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW
                              && {24'd0, b0} < LASERS;
-            is_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
+            is_config_reg <= good && f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
         end
     end
 
-    wire accepted = good_reg && (is_status_reg || is_mode_reg || is_window_reg || is_config_reg);
+    wire accepted = is_status_reg || is_mode_reg || is_window_reg || is_config_reg;
+
+    // the buffer, written through the one-hot index classified with the byte
+    integer k;
+    always @(posedge clk) begin
+        for (k = 0; k < MAX_BYTES; k = k + 1) begin
+            if (in_store_q[k]) buf_mem[k] <= in_byte_q;
+        end
+    end
 
     // the windows: not reset, so the reset's fan-out stays off their enables
     integer l;
     always @(posedge clk) begin
-        if (apply_reg && accepted && is_window_reg) begin
+        if (apply_reg && is_window_reg) begin
             for (l = 0; l < LASERS; l = l + 1) begin
                 if (b0 == l[7:0]) begin
                     lo_reg[l*W +: W] <= b1_4[W-1:0];
@@ -146,28 +158,20 @@ module cmd_rx #(
         ok_reg <= 1'b0;
         err_reg <= 1'b0;
         decide_reg <= 1'b0;
-        if (rst) begin
-            n_reg <= 5'd0;
-            esc_reg <= 1'b0;
-            bad_reg <= 1'b0;
-            crc_reg <= FRAME_CRC_INIT;
-            mode_reg <= DEFAULT_MODE;
-            mask_reg <= {LASERS{1'b1}};
-            glitch_reg <= DEFAULT_GLITCH;
-            timeout_reg <= DEFAULT_TIMEOUT_US[AGE_W-1:0];
-        end else if (apply_reg) begin
+        if (apply_reg) begin
             // the frame decided last clock: apply it or refuse it, then start afresh
+            // each register's enable is its own command's flag (which implies accepted)
+            if (is_mode_reg) mode_reg <= b0;
+            if (is_config_reg) begin
+                mask_reg <= b0[LASERS-1:0];
+                glitch_reg <= b1;
+                timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
+                               ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+            end
             if (accepted) begin
                 ok_reg <= 1'b1;
                 seq_reg <= f_seq;
                 status_req_reg <= is_status_reg;
-                if (is_mode_reg) mode_reg <= b0;
-                if (is_config_reg) begin
-                    mask_reg <= b0[LASERS-1:0];
-                    glitch_reg <= b1;
-                    timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
-                                   ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
-                end
             end else begin
                 err_reg <= 1'b1;
             end
@@ -187,7 +191,6 @@ module cmd_rx #(
                 if (in_bad_q || n_reg == MAX_BYTES[4:0]) begin
                     bad_reg <= 1'b1;
                 end else begin
-                    buf_mem[n_reg[3:0]] <= in_byte_q;
                     n_reg <= n_reg + 5'd1;
                     crc_reg <= crc_byte(crc_reg, in_byte_q);
                 end
@@ -199,6 +202,17 @@ module cmd_rx #(
                     crc_reg <= FRAME_CRC_INIT;
                 end
             end
+        end
+        // last, and only on the control registers: the reset stays off the data enables
+        if (rst) begin
+            n_reg <= 5'd0;
+            esc_reg <= 1'b0;
+            bad_reg <= 1'b0;
+            crc_reg <= FRAME_CRC_INIT;
+            mode_reg <= DEFAULT_MODE;
+            mask_reg <= {LASERS{1'b1}};
+            glitch_reg <= DEFAULT_GLITCH;
+            timeout_reg <= DEFAULT_TIMEOUT_US[AGE_W-1:0];
         end
     end
 

@@ -137,6 +137,14 @@ module laser_sequencer #(
     assign flags = flags_reg;
     assign start_count = start_count_reg;
     assign laser_en = laser_en_reg;
+
+    // the active laser is on through ON and DRAIN: registered from the state, so it follows a
+    // clock behind (on for the same clocks; the switch-on wait covers the delay)
+    wire laser_state = (state_reg == S_ON) || (state_reg == S_DRAIN);
+    always @(posedge clk) begin
+        if (rst || !laser_state) laser_en_reg <= {LASERS{1'b0}};
+        else laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
+    end
     assign active = active_reg;
     assign active_count = act_count_reg;
     assign active_step = act_step_reg;
@@ -222,13 +230,21 @@ module laser_sequencer #(
     wire take_miss = watching && !open_found && miss_found;
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : served_missed
-            wire taken = (take_open && open_pick == g) || (take_miss && miss_pick == g);
+            // registered: served and missed follow S_WATCH's choice a clock later, long before
+            // the machine is back in S_WATCH to look at them
+            reg served_now_reg = 1'b0;
+            reg taken_reg = 1'b0;
+            always @(posedge clk) begin
+                served_now_reg <= take_open && open_pick == g;
+                taken_reg <= (take_open && open_pick == g) || (take_miss && miss_pick == g);
+            end
+            wire taken = taken_reg;
             always @(posedge clk) begin
                 if (rst) begin
                     served_reg[g] <= 1'b0;
                     missed_reg[2*g +: 2] <= 2'd0;
                 end else begin
-                    if (take_open && open_pick == g) served_reg[g] <= 1'b1;
+                    if (served_now_reg) served_reg[g] <= 1'b1;
                     else if (!in_window[g] && !laser_en_reg[g]) served_reg[g] <= 1'b0;
                     if (taken || !tracking) missed_reg[2*g +: 2] <= 2'd0;
                     else if (beam_rise[g]) missed_reg[2*g +: 2] <= {missed_reg[2*g], 1'b1};
@@ -240,111 +256,105 @@ module laser_sequencer #(
     always @(posedge clk) begin
         clear_reg <= 1'b0;
         start_reg <= 1'b0;
+        case (state_reg)
+            S_IDLE: begin
+                if (mode_acq_reg) state_reg <= S_NEXT;
+                else if (tracking) state_reg <= S_WATCH;
+            end
+            S_NEXT: begin
+                active_reg <= (active_reg == LAST_LASER) ? {AI{1'b0}} : active_reg + 1'b1;
+                tracking_reg <= 1'b0;
+                state_reg <= S_SEL;
+            end
+            S_SEL: begin
+                // active_reg changed last clock: the act_* registers follow it now
+                state_reg <= tracking_reg ? S_OPEN : S_PICK;
+            end
+            S_PICK: begin
+                flags_reg <= 8'd0;
+                start_count_reg <= act_count_reg;
+                primed_reg <= 1'b0;
+                if (!mode_acq_reg) begin
+                    state_reg <= S_IDLE;
+                end else if (act_masked_reg) begin
+                    state_reg <= S_NEXT;
+                end else if (act_stalled_reg) begin
+                    flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
+                    clear_reg <= 1'b1;
+                    state_reg <= S_OFF;
+                end else if (act_zeroed_reg) begin
+                    clear_reg <= 1'b1;
+                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
+                    state_reg <= S_ON;
+                end
+                // else: the motor has not passed its beam-break yet; it will, or it stalls
+            end
+            S_WATCH: begin
+                flags_reg <= 8'd0;
+                flags_reg[CCPU_CAPTURE_FLAG_TRACKING[2:0]] <= 1'b1;
+                tracking_reg <= 1'b1;
+                if (!tracking) begin
+                    state_reg <= S_IDLE;
+                end else if (open_found) begin
+                    active_reg <= open_pick;
+                    missing_reg <= 1'b0;
+                    state_reg <= S_SEL;
+                end else if (miss_found) begin
+                    active_reg <= miss_pick;
+                    missing_reg <= 1'b1;
+                    state_reg <= S_SEL;
+                end
+            end
+            S_OPEN: begin
+                // active_reg is settled: its count is the window's start
+                start_count_reg <= act_count_reg;
+                clear_reg <= 1'b1;
+                if (missing_reg) begin
+                    flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
+                    state_reg <= S_OFF;
+                end else begin
+                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
+                    state_reg <= S_ON;
+                end
+            end
+            S_ON: begin
+                if (!listening) guard_reg <= guard_reg - 1'b1;
+                primed_reg <= 1'b1;
+                if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
+                drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
+                if (act_stalled_reg) begin
+                    flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
+                    state_reg <= S_DRAIN;
+                end else if (tracking_reg ? !act_in_window_reg
+                                          : (primed_reg && remaining_reg[W])) begin
+                    state_reg <= S_DRAIN;
+                end
+            end
+            S_DRAIN: begin
+                if (act_step_reg) drain_reg <= drain_reg - 1'b1;
+                if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
+                if (!capture_busy) begin
+                    state_reg <= S_OFF;
+                end else if (drain_reg[DW-1] || act_stalled_reg) begin
+                    flags_reg[CCPU_CAPTURE_FLAG_DRAIN_CUT[2:0]] <= 1'b1;
+                    state_reg <= S_OFF;
+                end
+            end
+            S_OFF: begin
+                if (!capture_hit) flags_reg[CCPU_CAPTURE_FLAG_NO_HIT[2:0]] <= 1'b1;
+                if (capture_reflection) flags_reg[CCPU_CAPTURE_FLAG_REFLECTION[2:0]] <= 1'b1;
+                start_reg <= 1'b1;
+                state_reg <= S_WRITE;
+            end
+            S_WRITE: begin
+                if (frame_done) state_reg <= tracking_reg ? S_WATCH : S_NEXT;
+            end
+            default: state_reg <= S_IDLE;
+        endcase
+        // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
             state_reg <= S_IDLE;
             active_reg <= {AI{1'b0}};
-            laser_en_reg <= {LASERS{1'b0}};
-        end else begin
-            case (state_reg)
-                S_IDLE: begin
-                    laser_en_reg <= {LASERS{1'b0}};
-                    if (mode_acq_reg) state_reg <= S_NEXT;
-                    else if (tracking) state_reg <= S_WATCH;
-                end
-                S_NEXT: begin
-                    active_reg <= (active_reg == LAST_LASER) ? {AI{1'b0}} : active_reg + 1'b1;
-                    tracking_reg <= 1'b0;
-                    state_reg <= S_SEL;
-                end
-                S_SEL: begin
-                    // active_reg changed last clock: the act_* registers follow it now
-                    state_reg <= tracking_reg ? S_OPEN : S_PICK;
-                end
-                S_PICK: begin
-                    flags_reg <= 8'd0;
-                    start_count_reg <= act_count_reg;
-                    primed_reg <= 1'b0;
-                    if (!mode_acq_reg) begin
-                        state_reg <= S_IDLE;
-                    end else if (act_masked_reg) begin
-                        state_reg <= S_NEXT;
-                    end else if (act_stalled_reg) begin
-                        flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
-                        clear_reg <= 1'b1;
-                        state_reg <= S_OFF;
-                    end else if (act_zeroed_reg) begin
-                        clear_reg <= 1'b1;
-                        laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
-                        guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
-                        state_reg <= S_ON;
-                    end
-                    // else: the motor has not passed its beam-break yet; it will, or it stalls
-                end
-                S_WATCH: begin
-                    laser_en_reg <= {LASERS{1'b0}};
-                    flags_reg <= 8'd0;
-                    flags_reg[CCPU_CAPTURE_FLAG_TRACKING[2:0]] <= 1'b1;
-                    tracking_reg <= 1'b1;
-                    if (!tracking) begin
-                        state_reg <= S_IDLE;
-                    end else if (open_found) begin
-                        active_reg <= open_pick;
-                        missing_reg <= 1'b0;
-                        state_reg <= S_SEL;
-                    end else if (miss_found) begin
-                        active_reg <= miss_pick;
-                        missing_reg <= 1'b1;
-                        state_reg <= S_SEL;
-                    end
-                end
-                S_OPEN: begin
-                    // active_reg is settled: its count is the window's start
-                    start_count_reg <= act_count_reg;
-                    clear_reg <= 1'b1;
-                    if (missing_reg) begin
-                        flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
-                        state_reg <= S_OFF;
-                    end else begin
-                        laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
-                        guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
-                        state_reg <= S_ON;
-                    end
-                end
-                S_ON: begin
-                    if (!listening) guard_reg <= guard_reg - 1'b1;
-                    primed_reg <= 1'b1;
-                    if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
-                    drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
-                    if (act_stalled_reg) begin
-                        flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
-                        state_reg <= S_DRAIN;
-                    end else if (tracking_reg ? !act_in_window_reg
-                                              : (primed_reg && remaining_reg[W])) begin
-                        state_reg <= S_DRAIN;
-                    end
-                end
-                S_DRAIN: begin
-                    if (act_step_reg) drain_reg <= drain_reg - 1'b1;
-                    if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
-                    if (!capture_busy) begin
-                        state_reg <= S_OFF;
-                    end else if (drain_reg[DW-1] || act_stalled_reg) begin
-                        flags_reg[CCPU_CAPTURE_FLAG_DRAIN_CUT[2:0]] <= 1'b1;
-                        state_reg <= S_OFF;
-                    end
-                end
-                S_OFF: begin
-                    laser_en_reg <= {LASERS{1'b0}};
-                    if (!capture_hit) flags_reg[CCPU_CAPTURE_FLAG_NO_HIT[2:0]] <= 1'b1;
-                    if (capture_reflection) flags_reg[CCPU_CAPTURE_FLAG_REFLECTION[2:0]] <= 1'b1;
-                    start_reg <= 1'b1;
-                    state_reg <= S_WRITE;
-                end
-                S_WRITE: begin
-                    if (frame_done) state_reg <= tracking_reg ? S_WATCH : S_NEXT;
-                end
-                default: state_reg <= S_IDLE;
-            endcase
         end
     end
 

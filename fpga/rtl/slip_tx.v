@@ -60,12 +60,10 @@ module slip_tx (
         end
     endtask
 
+    // the reset comes last and touches only the control registers, so it stays off the data
+    // registers' enables
     always @(posedge clk) begin
-        if (rst) begin
-            state_reg <= S_IDLE;
-            out_valid_reg <= 1'b0;
-            crc_reg <= FRAME_CRC_INIT;
-        end else if (out_free) begin
+        if (out_free) begin
             out_valid_reg <= 1'b0;
             case (state_reg)
                 S_IDLE: if (in_valid) begin
@@ -92,6 +90,11 @@ module slip_tx (
                 end
                 default: state_reg <= S_IDLE;
             endcase
+        end
+        if (rst) begin
+            state_reg <= S_IDLE;
+            out_valid_reg <= 1'b0;
+            crc_reg <= FRAME_CRC_INIT;
         end
     end
 
