@@ -114,8 +114,9 @@ def _bench(args) -> int:
         ),
     ]
     if args.simulator != "icarus" and not args.no_icarus_speed:
-        icarus = SimRequest(mode="tracking", fixes=2, scene={"receiver_scale": 0.0})
-        icarus.simulator = "icarus"
+        icarus = SimRequest(
+            mode="tracking", fixes=2, simulator="icarus", scene={"receiver_scale": 0.0}
+        )
         plan.append(("icarus", icarus))
     for name, req in plan:
         req.clocks_per_count = cpc

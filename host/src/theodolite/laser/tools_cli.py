@@ -8,6 +8,7 @@ import json
 import numpy as np
 
 from theodolite.errors import TheodoliteError
+from theodolite.laser.ccpu_sim import SIMULATORS
 
 GROUP = "laser"
 
@@ -550,7 +551,7 @@ def register_track(subparsers) -> None:
     )
     p.add_argument(
         "--simulator",
-        choices=("icarus", "verilator"),
+        choices=SIMULATORS,
         default="icarus",
         help="with --sim: icarus (default) or verilator (about ten times faster)",
     )
