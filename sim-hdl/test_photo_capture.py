@@ -1,5 +1,7 @@
-"""photo_capture: counts plus clock timing interpolate the pulse edges exactly; the widest of
-several pulses is kept and counted as a reflection; nothing outside the window is taken."""
+"""photo_capture: counts plus clock timing interpolate the pulse edges exactly; the width in
+steps is the fall's count less the rise's; the widest of several pulses is kept and counted as a
+reflection, a pulse too wide to measure is counted but not kept; nothing outside the window is
+taken."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ class TB:
     def __init__(self, dut):
         self.dut = dut
         self.step_clks = int(dut.STEP_CLKS.value)
+        self.time_w = int(dut.TIME_W.value)
         dut.clear.value = 0
         dut.accept.value = 1
         dut.pd.value = 0
@@ -134,13 +137,30 @@ async def pulses_outside_the_window_are_ignored(dut):
     assert int(dut.hit.value) == 0 and int(dut.pulses.value) == 0
 
 
-FIELDS = ("rise_count", "fall_count", "rise_dt", "rise_span", "fall_dt", "fall_span", "pulses")
-FIELD_BITS = (32, 32, 16, 16, 16, 16, 4)  # the bench's TIME_W is 16; pulses read out as 4 bits
+FIELDS = ("rise_count", "width", "rise_dt", "rise_span", "fall_dt", "fall_span", "pulses")
+
+
+@cocotb.test()
+async def a_pulse_too_wide_to_measure_is_counted_but_not_kept(dut):
+    tb = TB(dut)
+    if tb.time_w > 8:
+        return  # 2^16 steps would take minutes here; the TIME_W = 8 build runs it
+    await reset(dut)
+    await tb.clear()
+    await tb.pulse(3 * tb.step_clks)
+    await ClockCycles(dut.clk, 2 * tb.step_clks)
+    await tb.pulse((1 << tb.time_w) * tb.step_clks)  # its width saturates
+    await tb.wait_idle()
+    await ReadOnly()
+    assert int(dut.pulses.value) == 2
+    assert int(dut.width.value) in (2, 3, 4), int(dut.width.value)  # the first pulse stays
 
 
 @cocotb.test()
 async def results_shift_out_a_nibble_at_a_time(dut):
     tb = TB(dut)
+    # pulses read out as 4 bits; the timing fields and the width as TIME_W
+    field_bits = (32, *[tb.time_w] * 5, 4)
     await reset(dut)
     await tb.clear()
     await tb.pulse(30)
@@ -161,7 +181,7 @@ async def results_shift_out_a_nibble_at_a_time(dut):
         dut.shift_in.value = (fed >> (4 * n) & 0xF) * 0x1111111
         await ReadOnly()
         out = int(dut.shift_out.value)
-        for k, bits in enumerate(FIELD_BITS):
+        for k, bits in enumerate(field_bits):
             if 4 * n < bits:
                 got[k] |= (out >> (4 * k) & 0xF) << (4 * n)
         await FallingEdge(dut.clk)
@@ -175,17 +195,17 @@ async def results_shift_out_a_nibble_at_a_time(dut):
     # each field holds the last nibbles fed in, and nothing was written over them
     held = [int(getattr(dut, name).value) for name in FIELDS]
     assert held == [
-        fed >> (32 - bits) & (7 if k == 6 else (1 << bits) - 1) for k, bits in enumerate(FIELD_BITS)
+        fed >> (32 - bits) & (7 if k == 6 else (1 << bits) - 1) for k, bits in enumerate(field_bits)
     ], held
 
 
 @pytest.mark.hdl
-@pytest.mark.parametrize("step_clks", [10, 37])
-def test_photo_capture(step_clks):
+@pytest.mark.parametrize(("step_clks", "time_w"), [(10, 8), (37, 16)])
+def test_photo_capture(step_clks, time_w):
     run_bench(
         "tb_photo_capture",
         ["photo_capture.v"],
         "test_photo_capture",
-        {"STEP_CLKS": step_clks},
+        {"STEP_CLKS": step_clks, "TIME_W": time_w},
         seed=13,
     )

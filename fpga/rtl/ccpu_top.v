@@ -200,7 +200,7 @@ module ccpu_top #(
     wire [PHOTOS-1:0]   pd_reflection;
 
     // The CAPTURE frame's photodiode fields are read out through one shift chain in frame order
-    // (field-major: rise_count of photodiodes 0..3, then fall_count, ...), a nibble per shift:
+    // (field-major: rise_count of photodiodes 0..3, then width, ...), a nibble per shift:
     // segment e = field * FRAME_PHOTOS + photodiode holds one field of one photodiode and takes
     // the nibble of segment e + 1; the last takes zeros. Photodiodes the frame has no room for
     // are not read; frame slots without one are zero segments.
@@ -225,7 +225,8 @@ module ccpu_top #(
                 .busy(pd_busy[g]), .hit(pd_hit[g]), .pulses(pd_pulses[3*g +: 3]),
                 // the parallel results are for the module's own bench; the frame shifts them out
                 /* verilator lint_off PINCONNECTEMPTY */
-                .rise_count(), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(), .fall_span()
+                .rise_count(), .width(), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(),
+                .fall_span()
                 /* verilator lint_on PINCONNECTEMPTY */
             );
             assign pd_reflection[g] = pd_pulses[3*g +: 3] > 3'd1;
@@ -240,7 +241,7 @@ module ccpu_top #(
         end
         for (g = PHOTOS; g < FRAME_PHOTOS; g = g + 1) begin : absent_photodiode
             for (k = 0; k < FIELDS; k = k + 1) begin : field
-                localparam integer FW = (k < 2) ? W : (k < 6) ? TIME_W : 4;
+                localparam integer FW = (k < 1) ? W : (k < 6) ? TIME_W : 4;
                 reg [FW-1:0] seg_reg = {FW{1'b0}};
                 wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
                 always @(posedge clk) begin
@@ -282,9 +283,9 @@ module ccpu_top #(
     // STATUS: one byte a clock from a word register. CAPTURE: two clocks a byte (low nibble,
     // then high), the nibbles shifted out of a chain: the header snapshot (laser, flags,
     // rev_count, start_count; loaded while idle) followed by the photodiode segments. A frame
-    // slot whose nibble is padding (the high half of the laser byte, of each u16 timing field
-    // and of each u8 pulse count, the top of a field wider than its register) is zero and does
-    // not shift the chain; CAP_DATA marks the slots that do.
+    // slot whose nibble is padding (the high half of the laser byte, of each u16 width and
+    // timing field and of each u8 pulse count, the top of a field wider than its register) is
+    // zero and does not shift the chain; CAP_DATA marks the slots that do.
     localparam [1:0] F_IDLE = 2'd0, F_CAPTURE = 2'd1, F_STATUS = 2'd2;
     localparam integer HDR_W = 4 + 8 + 2 * W;
 
@@ -299,9 +300,9 @@ module ccpu_top #(
                 q = s - 2;  // nibble of the body
                 if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
                 else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
-                else if (q < 84) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 fields
-                else if (q < 148) cap_data_slots[s] = ((q - 84) % 4) < TIME_W / 4;  // u16 x 16
-                else cap_data_slots[s] = ((q - 148) % 2) == 0;             // pulses, u8 x 4
+                else if (q < 52) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 x 6
+                else if (q < 132) cap_data_slots[s] = ((q - 52) % 4) < TIME_W / 4;  // u16 x 20
+                else cap_data_slots[s] = ((q - 132) % 2) == 0;             // pulses, u8 x 4
             end
         end
     endfunction

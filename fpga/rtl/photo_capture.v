@@ -1,11 +1,13 @@
 `timescale 1ns / 1ps
 `default_nettype none
 
-// Capture for one photodiode. On the pulse's rising and falling edges it records the active
-// motor's count and the clocks since that motor's last encoder step (dt); at the following step
-// it records the clocks between the two steps around the edge (span), so the host can
-// interpolate: angle = count + dt / span (in counts). Several pulses in one window (a reflection)
-// are counted, and the widest pulse, measured in encoder steps, is kept.
+// Capture for one photodiode. On the pulse's rising edge it records the active motor's count;
+// on both edges the clocks since that motor's last encoder step (dt); at the following step the
+// clocks between the two steps around the edge (span), so the host can interpolate: edge =
+// count + dt / span (in counts). The fall is kept as the pulse's width in encoder steps (fall
+// count = rise count + width), which is also what picks the widest of several pulses in one
+// window (a reflection; they are counted). Widths saturate at 2^TIME_W - 1 steps (72 deg at
+// 20504 counts/rev): a pulse longer than that is counted but never kept, as its fall is unknown.
 // The frame writer reads the result by shifting it out four bits at a time (ccpu_top chains the
 // fields of all photodiodes in frame order): each field is a shift register with a nibble in
 // and out, so reading costs a 2:1 multiplexer in front of each result flip-flop instead of a
@@ -26,8 +28,9 @@ module photo_capture #(
     input  wire [TIME_W-1:0]        since_step,   // clocks since the active motor's last step
 
     // read-out: while shift is high every field moves one nibble towards its low end, taking
-    // shift_in[4k +: 4] at the top; fields k = rise_count, fall_count, rise_dt, rise_span,
-    // fall_dt, fall_span, pulses (4 bits). Nothing else changes a result while shifting.
+    // shift_in[4k +: 4] at the top; fields k = rise_count, width, rise_dt, rise_span, fall_dt,
+    // fall_span, pulses (4 bits). Nothing else changes a result while shifting.
+    // fall_count (rise_count + width) is for the module's bench only.
     input  wire                     shift,
     input  wire [27:0]              shift_in,
     output wire [27:0]              shift_out,
@@ -36,6 +39,7 @@ module photo_capture #(
     output wire                     hit,          // at least one whole pulse was captured
     output wire [2:0]               pulses,       // whole pulses seen, saturating at 7
     output wire [COUNTER_WIDTH-1:0] rise_count,
+    output wire [TIME_W-1:0]        width,
     output wire [COUNTER_WIDTH-1:0] fall_count,
     output wire [TIME_W-1:0]        rise_dt,
     output wire [TIME_W-1:0]        rise_span,
@@ -49,25 +53,27 @@ module photo_capture #(
     reg [TIME_W-1:0]        cur_rise_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        cur_rise_span_reg = {TIME_W{1'b0}};
     reg                     cur_span_wait_reg = 1'b0;
-    reg [11:0]              cur_width_reg = 12'd0;  // steps, saturating
+    reg [TIME_W-1:0]        cur_width_reg = {TIME_W{1'b0}};  // steps, saturating
 
     // the widest whole pulse so far
     reg                     hit_reg = 1'b0;
     reg [3:0]               pulses_reg = 4'd0;  // saturates at 7; bit 3 carries read-out data
     reg [COUNTER_WIDTH-1:0] rise_count_reg = {COUNTER_WIDTH{1'b0}};
-    reg [COUNTER_WIDTH-1:0] fall_count_reg = {COUNTER_WIDTH{1'b0}};
     reg [TIME_W-1:0]        rise_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        rise_span_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        fall_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        fall_span_reg = {TIME_W{1'b0}};
     reg                     rise_span_wait_reg = 1'b0;
     reg                     fall_span_wait_reg = 1'b0;
-    reg [11:0]              width_reg = 12'd0;
+    reg [TIME_W-1:0]        width_reg = {TIME_W{1'b0}};
 
     // registered a clock ahead of the fall, so the comparison is off the commit path; a step in
-    // that clock can make the choice between two pulses of nearly equal width one count off
-    reg widest_reg = 1'b1;
-    always @(posedge clk) widest_reg <= !hit_reg || (cur_width_reg > width_reg);
+    // that clock can make the choice between two pulses of nearly equal width one count off.
+    // A width that saturated a clock ahead may be longer than it says: not kept. One that
+    // saturates in the fall's own clock is exact (that clock's step is past the fall's count).
+    wire saturated = (cur_width_reg == {TIME_W{1'b1}});
+    reg  widest_reg = 1'b1;
+    always @(posedge clk) widest_reg <= (!hit_reg || (cur_width_reg > width_reg)) && !saturated;
     wire widest = widest_reg;
     wire closing = pd_fall && open_reg;
 
@@ -75,9 +81,10 @@ module photo_capture #(
     assign hit = hit_reg;
     assign pulses = pulses_reg[2:0];
     assign shift_out = {pulses_reg[3:0], fall_span_reg[3:0], fall_dt_reg[3:0], rise_span_reg[3:0],
-                        rise_dt_reg[3:0], fall_count_reg[3:0], rise_count_reg[3:0]};
+                        rise_dt_reg[3:0], width_reg[3:0], rise_count_reg[3:0]};
     assign rise_count = rise_count_reg;
-    assign fall_count = fall_count_reg;
+    assign width = width_reg;
+    assign fall_count = rise_count_reg + {{(COUNTER_WIDTH-TIME_W){1'b0}}, width_reg};
     assign rise_dt = rise_dt_reg;
     assign rise_span = rise_span_reg;
     assign fall_dt = fall_dt_reg;
@@ -109,10 +116,11 @@ module photo_capture #(
             cur_rise_count_reg <= count;
             cur_rise_dt_reg <= since_step;
             cur_rise_span_reg <= since_step;
-            cur_width_reg <= 12'd0;
+            // a step in the opening clock is already past the rise count: it is in the width
+            cur_width_reg <= {{(TIME_W-1){1'b0}}, step};
         end else if (step) begin
             if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
-            if (open_reg && cur_width_reg != 12'hFFF) cur_width_reg <= cur_width_reg + 12'd1;
+            if (open_reg && !saturated) cur_width_reg <= cur_width_reg + 1'b1;
         end
     end
 
@@ -146,7 +154,7 @@ module photo_capture #(
     always @(posedge clk) begin
         if (shift) begin
             rise_count_reg <= {shift_in[3:0], rise_count_reg[COUNTER_WIDTH-1:4]};
-            fall_count_reg <= {shift_in[7:4], fall_count_reg[COUNTER_WIDTH-1:4]};
+            width_reg <= {shift_in[7:4], width_reg[TIME_W-1:4]};
             rise_dt_reg <= {shift_in[11:8], rise_dt_reg[TIME_W-1:4]};
             rise_span_reg <= {shift_in[15:12], rise_span_reg[TIME_W-1:4]};
             fall_dt_reg <= {shift_in[19:16], fall_dt_reg[TIME_W-1:4]};
@@ -156,7 +164,6 @@ module photo_capture #(
             rise_count_reg <= cur_rise_count_reg;
             rise_dt_reg <= cur_rise_dt_reg;
             rise_span_reg <= (step && cur_span_wait_reg) ? since_step : cur_rise_span_reg;
-            fall_count_reg <= count;
             fall_dt_reg <= since_step;
             fall_span_reg <= since_step;
         end else if (step) begin

@@ -5,7 +5,8 @@
 // motor (a step every STEP_CLKS clocks, count incrementing), clock generated here.
 module tb_photo_capture #(
     parameter integer CLK_HZ = 48_000_000,
-    parameter integer STEP_CLKS = 10
+    parameter integer STEP_CLKS = 10,
+    parameter integer TIME_W = 16
 ) (
     input  wire        rst,
     input  wire        clear,
@@ -15,16 +16,17 @@ module tb_photo_capture #(
     input  wire [27:0] shift_in,
     output wire [27:0] shift_out,
     output reg  [31:0] count,
-    output reg  [15:0] since_step,
+    output reg  [TIME_W-1:0] since_step,
     output wire        busy,
     output wire        hit,
     output wire [2:0]  pulses,
     output wire [31:0] rise_count,
+    output wire [TIME_W-1:0] width,
     output wire [31:0] fall_count,
-    output wire [15:0] rise_dt,
-    output wire [15:0] rise_span,
-    output wire [15:0] fall_dt,
-    output wire [15:0] fall_span,
+    output wire [TIME_W-1:0] rise_dt,
+    output wire [TIME_W-1:0] rise_span,
+    output wire [TIME_W-1:0] fall_dt,
+    output wire [TIME_W-1:0] fall_span,
     output reg         clk
 );
     localparam real HALF_PERIOD_NS = 500_000_000.0 / CLK_HZ;
@@ -36,21 +38,23 @@ module tb_photo_capture #(
     wire       step = (phase == STEP_CLKS - 1);
     initial begin
         count = 32'd0;
-        since_step = 16'd1;  // as if a step had just happened before cycle 0
+        since_step = {{(TIME_W-1){1'b0}}, 1'b1};  // as if a step had just happened before cycle 0
     end
     always @(posedge clk) begin
         pd_reg <= pd;
         phase <= step ? 16'd0 : phase + 16'd1;
         if (step) count <= count + 32'd1;
-        since_step <= step ? 16'd1 : since_step + 16'd1;
+        // saturating, as in ccpu_top
+        if (step) since_step <= {{(TIME_W-1){1'b0}}, 1'b1};
+        else if (since_step != {TIME_W{1'b1}}) since_step <= since_step + 1'b1;
     end
 
-    photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) dut (
+    photo_capture #(.COUNTER_WIDTH(32), .TIME_W(TIME_W)) dut (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
         .pd_rise(pd & ~pd_reg), .pd_fall(~pd & pd_reg), .count(count), .step(step),
         .since_step(since_step), .shift(shift), .shift_in(shift_in), .shift_out(shift_out),
         .busy(busy), .hit(hit), .pulses(pulses),
-        .rise_count(rise_count), .fall_count(fall_count), .rise_dt(rise_dt),
+        .rise_count(rise_count), .width(width), .fall_count(fall_count), .rise_dt(rise_dt),
         .rise_span(rise_span), .fall_dt(fall_dt), .fall_span(fall_span)
     );
 endmodule

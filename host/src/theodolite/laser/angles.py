@@ -2,7 +2,10 @@
 
     edge position  = count + dt / span                      (counts; sub-count interpolation)
     photodiode j   = (rise_j + fall_j) / 2 * 2 pi / N        (Eq. 5.1, N = measured counts/rev)
-    width tau_j    = fall_j - rise_j                         (Eq. 5.2, in counts)
+    width tau_j    = fall_j - rise_j                         (Eq. 5.2, in counts; the CCPU sends
+                                                              the width in steps, so fall_j
+                                                              runs past N when the beam-break
+                                                              came inside the pulse)
     laser angle    = sum(theta_j tau_j) / sum(tau_j)         (Eq. 5.3, pulse-width-weighted)
     geometric      = zero_offset + direction * raw           (theodolite.laser.setup)
 
@@ -67,8 +70,6 @@ def photo_angles(capture: Capture, setup: Setup) -> list[PhotoAngle]:
             continue
         rise, ok_r = edge_position(capture.rise_count[j], capture.rise_dt[j], capture.rise_span[j])
         fall, ok_f = edge_position(capture.fall_count[j], capture.fall_dt[j], capture.fall_span[j])
-        if fall < rise:  # the beam-break reset the counter inside the pulse
-            fall += n
         raw = 0.5 * (rise + fall) / n * TWO_PI
         out.append(PhotoAngle(j, rise, fall, raw % TWO_PI, pulses, ok_r and ok_f))
     return out

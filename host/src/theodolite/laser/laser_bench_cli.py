@@ -72,7 +72,8 @@ def ideal_frames_for_angles(setup, phis_rad, seq0: int = 0) -> list[bytes]:
             for edge in (centre - IDEAL_HALF_WIDTH_COUNTS, centre + IDEAL_HALF_WIDTH_COUNTS):
                 count = np.floor(edge)
                 dt = int(round((edge - count) * IDEAL_SPAN_CLOCKS))
-                edges.append((int(count) % n, dt))
+                edges.append((int(count), dt))
+            width = edges[1][0] - edges[0][0]  # steps from the rise's count to the fall's
             zeros = [0, 0, 0]
             payload = messages.encode(
                 PROTOCOL,
@@ -83,8 +84,8 @@ def ideal_frames_for_angles(setup, phis_rad, seq0: int = 0) -> list[bytes]:
                 flags=0,
                 rev_count=n,
                 start_count=0,
-                rise_count=[edges[0][0], *zeros],
-                fall_count=[edges[1][0], *zeros],
+                rise_count=[edges[0][0] % n, *zeros],
+                width=[width, *zeros],
                 rise_dt=[edges[0][1], *zeros],
                 rise_span=[IDEAL_SPAN_CLOCKS, *zeros],
                 fall_dt=[edges[1][1], *zeros],

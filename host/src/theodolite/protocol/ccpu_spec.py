@@ -4,7 +4,7 @@ from theodolite.protocol.schema import Field, Layout, Message, Protocol
 
 PROTOCOL = Protocol(
     name='ccpu',
-    major=1,
+    major=2,
     minor=0,
     max_payload=96,
     reply_flag=0x00,
@@ -46,7 +46,7 @@ PROTOCOL = Protocol(
                     Field('rev_count', 'u32', 1, None),
                     Field('start_count', 'u32', 1, None),
                     Field('rise_count', 'u32', 4, None),
-                    Field('fall_count', 'u32', 4, None),
+                    Field('width', 'u16', 4, None),
                     Field('rise_dt', 'u16', 4, None),
                     Field('rise_span', 'u16', 4, None),
                     Field('fall_dt', 'u16', 4, None),
@@ -93,5 +93,5 @@ PROTOCOL = Protocol(
             None,
         ),
     ),
-    schema_hash=0x72DA7210,
+    schema_hash=0x14DFDD96,
 )
