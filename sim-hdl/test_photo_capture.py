@@ -19,6 +19,7 @@ class TB:
         self.dut = dut
         self.step_clks = int(dut.STEP_CLKS.value)
         self.time_w = int(dut.TIME_W.value)
+        self.width_w = int(dut.WIDTH_W.value)
         dut.clear.value = 0
         dut.accept.value = 1
         dut.pd.value = 0
@@ -137,19 +138,17 @@ async def pulses_outside_the_window_are_ignored(dut):
     assert int(dut.hit.value) == 0 and int(dut.pulses.value) == 0
 
 
-FIELDS = ("rise_count", "width", "rise_dt", "rise_span", "fall_dt", "fall_span", "pulses")
+FIELDS = ("fall_count", "width", "rise_dt", "rise_span", "fall_dt", "fall_span", "pulses")
 
 
 @cocotb.test()
 async def a_pulse_too_wide_to_measure_is_counted_but_not_kept(dut):
     tb = TB(dut)
-    if tb.time_w > 8:
-        return  # 2^16 steps would take minutes here; the TIME_W = 8 build runs it
     await reset(dut)
     await tb.clear()
     await tb.pulse(3 * tb.step_clks)
     await ClockCycles(dut.clk, 2 * tb.step_clks)
-    await tb.pulse((1 << tb.time_w) * tb.step_clks)  # its width saturates
+    await tb.pulse((1 << tb.width_w) * tb.step_clks)  # its width saturates
     await tb.wait_idle()
     await ReadOnly()
     assert int(dut.pulses.value) == 2
@@ -159,8 +158,8 @@ async def a_pulse_too_wide_to_measure_is_counted_but_not_kept(dut):
 @cocotb.test()
 async def results_shift_out_a_nibble_at_a_time(dut):
     tb = TB(dut)
-    # pulses read out as 4 bits; the timing fields and the width as TIME_W
-    field_bits = (32, *[tb.time_w] * 5, 4)
+    # pulses read out as 4 bits, the width as WIDTH_W, the timing fields as TIME_W
+    field_bits = (32, tb.width_w, *[tb.time_w] * 4, 4)
     await reset(dut)
     await tb.clear()
     await tb.pulse(30)

@@ -31,11 +31,11 @@ N = 20504
 def capture(laser: int, edges: list[tuple[float, float]], rev_count: int = N, flags: int = 0):
     """A capture whose photodiode pulses span the given (rise, fall) positions in counts,
     with 200 clocks per count."""
-    rc, width, rdt, fdt = [0] * 4, [0] * 4, [0] * 4, [0] * 4
+    fc, width, rdt, fdt = [0] * 4, [0] * 4, [0] * 4, [0] * 4
     span, pulses = [0] * 4, [0] * 4
     for j, (rise, fall) in enumerate(edges):
-        rc[j], rdt[j] = int(rise), round((rise % 1) * 200)
-        width[j], fdt[j] = int(fall) - int(rise), round((fall % 1) * 200)
+        rdt[j], width[j] = round((rise % 1) * 200), int(fall) - int(rise)
+        fc[j], fdt[j] = int(fall) % rev_count, round((fall % 1) * 200)
         span[j], pulses[j] = 200, 1
     return Capture(
         seq=0,
@@ -43,7 +43,7 @@ def capture(laser: int, edges: list[tuple[float, float]], rev_count: int = N, fl
         flags=flags,
         rev_count=rev_count,
         start_count=0,
-        rise_count=tuple(rc),
+        fall_count=tuple(fc),
         width=tuple(width),
         rise_dt=tuple(rdt),
         rise_span=tuple(span),

@@ -25,6 +25,7 @@ def simulate(*args: str) -> subprocess.CompletedProcess:
     [
         (["--position=-5,0,0"], "behind the lasers"),
         (["--position", "500,0,900"], "outside coverage"),
+        (["--position", "60,0,0"], "too close to laser"),
         (["--position", "1,2"], "X,Y,Z in millimetres"),
         (["--position", "1000,0,0", "--fixes", "0"], "--fixes must be at least 1"),
         (["--position", "1000,0,0", "--baseline", "-3"], "positive length"),

@@ -47,6 +47,7 @@ module ccpu_top #(
     localparam integer AI = $clog2(LASERS);
     localparam integer AGE_W = 24;
     localparam integer TIME_W = 12;  // dt/span saturate at 4095 clocks (85 us at 48 MHz)
+    localparam integer WIDTH_W = 8;  // pulse widths past 255 steps (4.5 deg) are not kept
     localparam integer IN_W = 3 * LASERS + PHOTOS;
     localparam integer US_DIV = CLK_HZ / 1_000_000;
     localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
@@ -200,7 +201,7 @@ module ccpu_top #(
     wire [PHOTOS-1:0]   pd_reflection;
 
     // The CAPTURE frame's photodiode fields are read out through one shift chain in frame order
-    // (field-major: rise_count of photodiodes 0..3, then width, ...), a nibble per shift:
+    // (field-major: fall_count of photodiodes 0..3, then width, ...), a nibble per shift:
     // segment e = field * FRAME_PHOTOS + photodiode holds one field of one photodiode and takes
     // the nibble of segment e + 1; the last takes zeros. Photodiodes the frame has no room for
     // are not read; frame slots without one are zero segments.
@@ -216,7 +217,7 @@ module ccpu_top #(
         for (g = 0; g < PHOTOS; g = g + 1) begin : photodiode
             wire [27:0] shift_in;
             wire [27:0] shift_out;
-            photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W)) cap (
+            photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
                 .clk(clk), .rst(rst), .clear(capture_clear), .accept(capture_accept),
                 .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
@@ -241,7 +242,7 @@ module ccpu_top #(
         end
         for (g = PHOTOS; g < FRAME_PHOTOS; g = g + 1) begin : absent_photodiode
             for (k = 0; k < FIELDS; k = k + 1) begin : field
-                localparam integer FW = (k < 1) ? W : (k < 6) ? TIME_W : 4;
+                localparam integer FW = (k == 0) ? W : (k == 1) ? WIDTH_W : (k < 6) ? TIME_W : 4;
                 reg [FW-1:0] seg_reg = {FW{1'b0}};
                 wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
                 always @(posedge clk) begin
@@ -301,7 +302,8 @@ module ccpu_top #(
                 if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
                 else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
                 else if (q < 52) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 x 6
-                else if (q < 132) cap_data_slots[s] = ((q - 52) % 4) < TIME_W / 4;  // u16 x 20
+                else if (q < 68) cap_data_slots[s] = ((q - 52) % 4) < WIDTH_W / 4;  // width u16 x 4
+                else if (q < 132) cap_data_slots[s] = ((q - 68) % 4) < TIME_W / 4;  // u16 x 16
                 else cap_data_slots[s] = ((q - 132) % 2) == 0;             // pulses, u8 x 4
             end
         end

@@ -1,21 +1,24 @@
 `timescale 1ns / 1ps
 `default_nettype none
 
-// Capture for one photodiode. On the pulse's rising edge it records the active motor's count;
-// on both edges the clocks since that motor's last encoder step (dt); at the following step the
-// clocks between the two steps around the edge (span), so the host can interpolate: edge =
-// count + dt / span (in counts). The fall is kept as the pulse's width in encoder steps (fall
-// count = rise count + width), which is also what picks the widest of several pulses in one
-// window (a reflection; they are counted). Widths saturate at 2^TIME_W - 1 steps (72 deg at
-// 20504 counts/rev): a pulse longer than that is counted but never kept, as its fall is unknown.
+// Capture for one photodiode. On the pulse's falling edge it records the active motor's count
+// and the pulse's width in encoder steps (counted while it is open), so rise count = fall count
+// - width: no count is held for a pulse in progress. On both edges it records the clocks since
+// that motor's last encoder step (dt); at the following step the clocks between the two steps
+// around the edge (span), so the host can interpolate: edge = count + dt / span (in counts).
+// The width also picks the widest of several pulses in one window (a reflection; they are
+// counted). Widths saturate at 2^WIDTH_W - 1 steps (255: 4.5 deg
+// at 20504 counts/rev, a 5 mm photodiode 64 mm from the laser): a pulse longer than that is
+// counted but never kept, as its fall is unknown.
 // The frame writer reads the result by shifting it out four bits at a time (ccpu_top chains the
 // fields of all photodiodes in frame order): each field is a shift register with a nibble in
 // and out, so reading costs a 2:1 multiplexer in front of each result flip-flop instead of a
-// wide byte multiplexer. Fields are zero after a full read; COUNTER_WIDTH and TIME_W are
+// wide byte multiplexer. Fields are zero after a full read; COUNTER_WIDTH, WIDTH_W and TIME_W are
 // multiples of 4.
 module photo_capture #(
     parameter integer COUNTER_WIDTH = 32,
-    parameter integer TIME_W = 16
+    parameter integer TIME_W = 16,
+    parameter integer WIDTH_W = 8
 ) (
     input  wire                     clk,
     input  wire                     rst,
@@ -28,9 +31,9 @@ module photo_capture #(
     input  wire [TIME_W-1:0]        since_step,   // clocks since the active motor's last step
 
     // read-out: while shift is high every field moves one nibble towards its low end, taking
-    // shift_in[4k +: 4] at the top; fields k = rise_count, width, rise_dt, rise_span, fall_dt,
+    // shift_in[4k +: 4] at the top; fields k = fall_count, width, rise_dt, rise_span, fall_dt,
     // fall_span, pulses (4 bits). Nothing else changes a result while shifting.
-    // fall_count (rise_count + width) is for the module's bench only.
+    // rise_count (fall_count - width) is for the benches only.
     input  wire                     shift,
     input  wire [27:0]              shift_in,
     output wire [27:0]              shift_out,
@@ -39,7 +42,7 @@ module photo_capture #(
     output wire                     hit,          // at least one whole pulse was captured
     output wire [2:0]               pulses,       // whole pulses seen, saturating at 7
     output wire [COUNTER_WIDTH-1:0] rise_count,
-    output wire [TIME_W-1:0]        width,
+    output wire [WIDTH_W-1:0]       width,
     output wire [COUNTER_WIDTH-1:0] fall_count,
     output wire [TIME_W-1:0]        rise_dt,
     output wire [TIME_W-1:0]        rise_span,
@@ -49,29 +52,28 @@ module photo_capture #(
 
     // the pulse in progress
     reg                     open_reg = 1'b0;
-    reg [COUNTER_WIDTH-1:0] cur_rise_count_reg = {COUNTER_WIDTH{1'b0}};
     reg [TIME_W-1:0]        cur_rise_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        cur_rise_span_reg = {TIME_W{1'b0}};
     reg                     cur_span_wait_reg = 1'b0;
-    reg [TIME_W-1:0]        cur_width_reg = {TIME_W{1'b0}};  // steps, saturating
+    reg [WIDTH_W-1:0]       cur_width_reg = {WIDTH_W{1'b0}};  // steps, saturating
 
     // the widest whole pulse so far
     reg                     hit_reg = 1'b0;
     reg [3:0]               pulses_reg = 4'd0;  // saturates at 7; bit 3 carries read-out data
-    reg [COUNTER_WIDTH-1:0] rise_count_reg = {COUNTER_WIDTH{1'b0}};
+    reg [COUNTER_WIDTH-1:0] fall_count_reg = {COUNTER_WIDTH{1'b0}};
     reg [TIME_W-1:0]        rise_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        rise_span_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        fall_dt_reg = {TIME_W{1'b0}};
     reg [TIME_W-1:0]        fall_span_reg = {TIME_W{1'b0}};
     reg                     rise_span_wait_reg = 1'b0;
     reg                     fall_span_wait_reg = 1'b0;
-    reg [TIME_W-1:0]        width_reg = {TIME_W{1'b0}};
+    reg [WIDTH_W-1:0]       width_reg = {WIDTH_W{1'b0}};
 
     // registered a clock ahead of the fall, so the comparison is off the commit path; a step in
     // that clock can make the choice between two pulses of nearly equal width one count off.
     // A width that saturated a clock ahead may be longer than it says: not kept. One that
     // saturates in the fall's own clock is exact (that clock's step is past the fall's count).
-    wire saturated = (cur_width_reg == {TIME_W{1'b1}});
+    wire saturated = (cur_width_reg == {WIDTH_W{1'b1}});
     reg  widest_reg = 1'b1;
     always @(posedge clk) widest_reg <= (!hit_reg || (cur_width_reg > width_reg)) && !saturated;
     wire widest = widest_reg;
@@ -81,10 +83,10 @@ module photo_capture #(
     assign hit = hit_reg;
     assign pulses = pulses_reg[2:0];
     assign shift_out = {pulses_reg[3:0], fall_span_reg[3:0], fall_dt_reg[3:0], rise_span_reg[3:0],
-                        rise_dt_reg[3:0], width_reg[3:0], rise_count_reg[3:0]};
-    assign rise_count = rise_count_reg;
+                        rise_dt_reg[3:0], width_reg[3:0], fall_count_reg[3:0]};
+    assign rise_count = fall_count_reg - {{(COUNTER_WIDTH-WIDTH_W){1'b0}}, width_reg};
     assign width = width_reg;
-    assign fall_count = rise_count_reg + {{(COUNTER_WIDTH-TIME_W){1'b0}}, width_reg};
+    assign fall_count = fall_count_reg;
     assign rise_dt = rise_dt_reg;
     assign rise_span = rise_span_reg;
     assign fall_dt = fall_dt_reg;
@@ -113,11 +115,10 @@ module photo_capture #(
     // the pulse in progress: data
     always @(posedge clk) begin
         if (opening) begin
-            cur_rise_count_reg <= count;
             cur_rise_dt_reg <= since_step;
             cur_rise_span_reg <= since_step;
-            // a step in the opening clock is already past the rise count: it is in the width
-            cur_width_reg <= {{(TIME_W-1){1'b0}}, step};
+            // a step in the opening clock comes after the rise (whose count is this clock's)
+            cur_width_reg <= {{(WIDTH_W-1){1'b0}}, step};
         end else if (step) begin
             if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
             if (open_reg && !saturated) cur_width_reg <= cur_width_reg + 1'b1;
@@ -153,15 +154,15 @@ module photo_capture #(
     // the widest whole pulse: data, shifted out by the frame writer
     always @(posedge clk) begin
         if (shift) begin
-            rise_count_reg <= {shift_in[3:0], rise_count_reg[COUNTER_WIDTH-1:4]};
-            width_reg <= {shift_in[7:4], width_reg[TIME_W-1:4]};
+            fall_count_reg <= {shift_in[3:0], fall_count_reg[COUNTER_WIDTH-1:4]};
+            width_reg <= {shift_in[7:4], width_reg[WIDTH_W-1:4]};
             rise_dt_reg <= {shift_in[11:8], rise_dt_reg[TIME_W-1:4]};
             rise_span_reg <= {shift_in[15:12], rise_span_reg[TIME_W-1:4]};
             fall_dt_reg <= {shift_in[19:16], fall_dt_reg[TIME_W-1:4]};
             fall_span_reg <= {shift_in[23:20], fall_span_reg[TIME_W-1:4]};
         end else if (taking) begin
             width_reg <= cur_width_reg;
-            rise_count_reg <= cur_rise_count_reg;
+            fall_count_reg <= count;
             rise_dt_reg <= cur_rise_dt_reg;
             rise_span_reg <= (step && cur_span_wait_reg) ? since_step : cur_rise_span_reg;
             fall_dt_reg <= since_step;

@@ -6,7 +6,8 @@
 module tb_photo_capture #(
     parameter integer CLK_HZ = 48_000_000,
     parameter integer STEP_CLKS = 10,
-    parameter integer TIME_W = 16
+    parameter integer TIME_W = 16,
+    parameter integer WIDTH_W = 8
 ) (
     input  wire        rst,
     input  wire        clear,
@@ -21,7 +22,7 @@ module tb_photo_capture #(
     output wire        hit,
     output wire [2:0]  pulses,
     output wire [31:0] rise_count,
-    output wire [TIME_W-1:0] width,
+    output wire [WIDTH_W-1:0] width,
     output wire [31:0] fall_count,
     output wire [TIME_W-1:0] rise_dt,
     output wire [TIME_W-1:0] rise_span,
@@ -49,7 +50,7 @@ module tb_photo_capture #(
         else if (since_step != {TIME_W{1'b1}}) since_step <= since_step + 1'b1;
     end
 
-    photo_capture #(.COUNTER_WIDTH(32), .TIME_W(TIME_W)) dut (
+    photo_capture #(.COUNTER_WIDTH(32), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) dut (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
         .pd_rise(pd & ~pd_reg), .pd_fall(~pd & pd_reg), .count(count), .step(step),
         .since_step(since_step), .shift(shift), .shift_in(shift_in), .shift_out(shift_out),

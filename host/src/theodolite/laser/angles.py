@@ -3,9 +3,9 @@
     edge position  = count + dt / span                      (counts; sub-count interpolation)
     photodiode j   = (rise_j + fall_j) / 2 * 2 pi / N        (Eq. 5.1, N = measured counts/rev)
     width tau_j    = fall_j - rise_j                         (Eq. 5.2, in counts; the CCPU sends
-                                                              the width in steps, so fall_j
-                                                              runs past N when the beam-break
-                                                              came inside the pulse)
+                                                              the fall and the width in steps,
+                                                              so rise_j is below zero when the
+                                                              beam-break came inside the pulse)
     laser angle    = sum(theta_j tau_j) / sum(tau_j)         (Eq. 5.3, pulse-width-weighted)
     geometric      = zero_offset + direction * raw           (theodolite.laser.setup)
 

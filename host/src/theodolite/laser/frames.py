@@ -36,9 +36,9 @@ def _names(bits: int, table: dict[str, int]) -> tuple[str, ...]:
 class Capture:
     """One laser window: for each photodiode the widest pulse's edges.
 
-    rise_count is the encoder count since the motor's beam-break and width the pulse's length
-    in encoder steps, so the fall is at fall_count = rise_count + width (past the revolution's
-    count when the beam-break came inside the pulse); rise_dt/fall_dt are the clocks from the
+    fall_count is the encoder count since the motor's beam-break and width the pulse's length
+    in encoder steps, so the rise is at rise_count = fall_count - width (below zero when the
+    beam-break came inside the pulse); rise_dt/fall_dt are the clocks from the
     last encoder step to the edge and rise_span/fall_span the clocks between the steps around
     it, so an edge sits at count + dt / span counts. pulses[j] = 0 means photodiode j saw
     nothing; > 1 a reflection (the widest pulse is reported)."""
@@ -48,7 +48,7 @@ class Capture:
     flags: int
     rev_count: int
     start_count: int
-    rise_count: tuple[int, ...]
+    fall_count: tuple[int, ...]
     width: tuple[int, ...]
     rise_dt: tuple[int, ...]
     rise_span: tuple[int, ...]
@@ -57,8 +57,8 @@ class Capture:
     pulses: tuple[int, ...]
 
     @property
-    def fall_count(self) -> tuple[int, ...]:
-        return tuple(r + w for r, w in zip(self.rise_count, self.width, strict=True))
+    def rise_count(self) -> tuple[int, ...]:
+        return tuple(f - w for f, w in zip(self.fall_count, self.width, strict=True))
 
     @property
     def laser_name(self) -> str:

@@ -25,6 +25,7 @@ from theodolite.laser.setup import LaserMapping, Setup
 
 LASER_NAMES = ("A", "C", "D")
 GRAY = ((0, 0), (1, 0), (1, 1), (0, 1))  # encoder states, A leading B when turning forwards
+MAX_PULSE_STEPS = 255  # the CCPU keeps no wider pulse (WIDTH_W = 8 in fpga/rtl/ccpu_top.v)
 NEWTON_STEPS = 4  # inverse of the wobbling motor angle: converges to < 1e-12 rev
 
 
@@ -184,10 +185,20 @@ class Scene:
                     f"position {where} mm is {abs(elev):.1f} deg out of laser "
                     f"{laser.name}'s fan (+-{self.config.fan_half_deg:g} deg): outside coverage"
                 )
-            if not any(p.laser == i for p in self.pulses()):
+            mine = [p for p in self.pulses() if p.laser == i]
+            if not mine:
                 raise SceneError(
                     f"no photodiode of the receiver at {where} mm faces laser "
                     f"{laser.name}: outside coverage"
+                )
+            widest = (
+                max(2 * p.half_width_rad for p in mine) / (2 * math.pi) * self.config.counts_per_rev
+            )
+            if widest > MAX_PULSE_STEPS:
+                raise SceneError(
+                    f"position {where} mm is too close to laser {laser.name}: its pulses are "
+                    f"{widest:.0f} encoder steps wide and the CCPU keeps pulses up to "
+                    f"{MAX_PULSE_STEPS} steps; move the receiver further away"
                 )
 
     def pulses(self) -> list[Pulse]:

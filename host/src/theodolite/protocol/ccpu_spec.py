@@ -45,7 +45,7 @@ PROTOCOL = Protocol(
                     Field('flags', 'u8', 1, None),
                     Field('rev_count', 'u32', 1, None),
                     Field('start_count', 'u32', 1, None),
-                    Field('rise_count', 'u32', 4, None),
+                    Field('fall_count', 'u32', 4, None),
                     Field('width', 'u16', 4, None),
                     Field('rise_dt', 'u16', 4, None),
                     Field('rise_span', 'u16', 4, None),
@@ -93,5 +93,5 @@ PROTOCOL = Protocol(
             None,
         ),
     ),
-    schema_hash=0x14DFDD96,
+    schema_hash=0x8CB0DB7A,
 )
