@@ -106,7 +106,9 @@ module ccpu_top #(
     wire [IN_W-1:0] in_fall;
     /* verilator lint_on UNUSEDSIGNAL */
 
-    wire [3:0] filter_width = (glitch_width > 8'd15) ? 4'd15 : glitch_width[3:0];
+    // registered: a new width applies a clock later, and the clamp is off the filter's paths
+    reg [3:0] filter_width = 4'd0;
+    always @(posedge clk) filter_width <= (glitch_width > 8'd15) ? 4'd15 : glitch_width[3:0];
 
     input_filter #(.WIDTH(IN_W), .FILTER_W(4)) inputs (
         .clk(clk), .rst(rst), .min_width(filter_width),
@@ -287,7 +289,6 @@ module ccpu_top #(
     // slot whose nibble is padding (the high half of the laser byte, of each u16 width and
     // timing field and of each u8 pulse count, the top of a field wider than its register) is
     // zero and does not shift the chain; CAP_DATA marks the slots that do.
-    localparam [1:0] F_IDLE = 2'd0, F_CAPTURE = 2'd1, F_STATUS = 2'd2;
     localparam integer HDR_W = 4 + 8 + 2 * W;
 
     // slot s = 2 * byte + high nibble; byte 0 is the type, the body follows in the order of
@@ -302,18 +303,31 @@ module ccpu_top #(
                 if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
                 else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
                 else if (q < 52) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 x 6
-                else if (q < 68) cap_data_slots[s] = ((q - 52) % 4) < WIDTH_W / 4;  // width u16 x 4
+                else if (q < 68) cap_data_slots[s] = ((q - 52) % 4) < WIDTH_W / 4;  // width
                 else if (q < 132) cap_data_slots[s] = ((q - 68) % 4) < TIME_W / 4;  // u16 x 16
                 else cap_data_slots[s] = ((q - 132) % 2) == 0;             // pulses, u8 x 4
             end
         end
     endfunction
     localparam [255:0] CAP_DATA = cap_data_slots(0);
-    localparam [255:0] CAP_DATA_NEXT = CAP_DATA >> 1;
+    localparam [7:0]   CAP_LAST = 2 * CAP_BYTES[7:0] + 8'd1;  // the high nibble of the last byte
 
-    reg [1:0]       fstate_reg = F_IDLE;
+    // The writer's state, one-hot: idle, preparing a STATUS (its fault word is snapshotted, and
+    // reaches the word pipeline a clock later), writing a STATUS, writing a CAPTURE. Leaving idle
+    // is decided a clock ahead from registers (go_*_reg), so the choice is off the state's
+    // enables; the conditions still hold when it is acted on, because only this writer commits
+    // to the queue and a decision waits for the last commit to land.
+    reg             w_idle_reg = 1'b1;
+    reg             w_prep_reg = 1'b0;
+    reg             w_stat_reg = 1'b0;
+    reg             w_cap_reg = 1'b0;
+    reg             go_cap_reg = 1'b0;
+    reg             go_drop_reg = 1'b0;
+    reg             go_stat_reg = 1'b0;
     reg [6:0]       fidx_reg = 7'd0;
     reg             half_reg = 1'b0;       // CAPTURE: the high nibble of byte fidx_reg
+    reg [7:0]       slot_ahead_reg = 8'd2; // CAPTURE: the slot after next, {fidx, half} + 2
+    reg             shift_ahead_reg = 1'b0;
     reg             shift_reg = 1'b0;      // CAPTURE: this slot takes a nibble off the chain
     reg [3:0]       lo_reg = 4'd0;
     reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
@@ -327,7 +341,7 @@ module ccpu_top #(
     wire [3:0] laser_nibble = {{(4-AI){1'b0}}, active};  // LASERS <= 16
     wire [3:0] nibble = shift_reg ? hdr_reg[3:0] : 4'd0;
     always @(posedge clk) begin
-        if (fstate_reg == F_IDLE)
+        if (w_idle_reg)
             hdr_reg <= {start_count, active_rev, cap_flags, laser_nibble};
         else if (shift_reg)
             hdr_reg <= {seg_out[3:0], hdr_reg[HDR_W-1:4]};
@@ -341,7 +355,9 @@ module ccpu_top #(
     endfunction
 
     // STATUS body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
-    // words. A word is loaded whole into stat_word_reg as the byte before it is written (the
+    // words. The word for bytes 4k+1..4k+4 is picked into next_word_reg a byte ahead by a
+    // one-hot select (an AND-OR of the five words that are not constants: two LUT levels, where
+    // an 8:1 multiplexer took four), loaded whole into stat_word_reg as byte 4k is written (the
     // type byte, or the last byte of the word before) and shifted out a byte a clock.
     wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
     wire [31:0] stat_words [0:7];
@@ -360,24 +376,35 @@ module ccpu_top #(
     assign stat_words[6] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
     assign stat_words[7] = 32'd0;
 
+    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word next_word_reg takes
+    reg [31:0] next_word_reg = 32'd0;
+    reg        word_load_reg = 1'b1;   // this byte is the last of a word: load the next one
     reg [31:0] stat_word_reg = 32'd0;
+    reg [31:0] picked;
+    integer    wi;
+    always @(*) begin
+        picked = 32'd0;
+        for (wi = 0; wi < 8; wi = wi + 1)
+            if (word_sel_reg[wi]) picked = picked | stat_words[wi];
+    end
     always @(posedge clk) begin
-        if (fidx_reg[1:0] == 2'd0) stat_word_reg <= stat_words[fidx_reg[4:2]];
+        if (!w_stat_reg) word_sel_reg <= 8'd1;
+        else if (fidx_reg[1:0] == 2'd2) word_sel_reg <= {word_sel_reg[6:0], 1'b0};
+        next_word_reg <= picked;
+        word_load_reg <= !w_stat_reg || (fidx_reg[1:0] == 2'd3);
+        if (word_load_reg) stat_word_reg <= next_word_reg;
         else stat_word_reg <= {8'd0, stat_word_reg[31:8]};
     end
     wire [7:0] stat_byte = (fidx_reg == 7'd0) ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
 
-    wire       capturing = (fstate_reg == F_CAPTURE);
-    wire [6:0] flen = capturing ? CAP_BYTES[6:0] : STAT_BYTES[6:0];
     wire [7:0] cap_byte = (fidx_reg == 7'd0) ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
-    wire [7:0] fbyte = capturing ? cap_byte : stat_byte;
-    wire       fwriting = (fstate_reg != F_IDLE);
+    wire [7:0] fbyte = w_cap_reg ? cap_byte : stat_byte;
     // the frame's last slot, registered: known a slot ahead since the slots count up one by one
     reg        flast_reg = 1'b0;
     wire       flast = flast_reg;
     always @(posedge clk) begin
-        flast_reg <= !rst && ((capturing && fidx_reg == CAP_BYTES[6:0] && !half_reg)
-                    || (fstate_reg == F_STATUS && fidx_reg == STAT_BYTES[6:0] - 7'd1));
+        flast_reg <= !rst && ((w_cap_reg && {fidx_reg, half_reg} == CAP_LAST - 8'd1)
+                    || (w_stat_reg && fidx_reg == STAT_BYTES[6:0] - 7'd1));
     end
 
     // the queue's write port, registered to keep the byte multiplexer off the RAM's path
@@ -389,10 +416,11 @@ module ccpu_top #(
     always @(posedge clk) begin
         wr_addr_q <= fidx_reg;
         wr_data_q <= fbyte;
-        wr_en_q <= fwriting && (half_reg || !capturing);
+        wr_en_q <= w_stat_reg || (w_cap_reg && half_reg);
         wr_commit_q <= flast;
-        wr_len_q <= flen + 7'd1;
+        wr_len_q <= w_cap_reg ? CAP_BYTES[6:0] + 7'd1 : STAT_BYTES[6:0] + 7'd1;
     end
+    wire deciding = w_idle_reg && !wr_commit_q && !go_cap_reg && !go_drop_reg && !go_stat_reg;
 
     always @(posedge clk) begin
         done_reg <= 1'b0;
@@ -414,54 +442,76 @@ module ccpu_top #(
         end
         if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
 
-        case (fstate_reg)
-            F_IDLE: begin
-                fidx_reg <= 7'd0;
-                half_reg <= 1'b0;
-                shift_reg <= 1'b0;
-                if (wr_commit_q) begin
-                    // the last commit lands this clock: decide on `full` next clock
-                end else if (cap_pending_reg || frame_start) begin
-                    cap_pending_reg <= 1'b0;
-                    if (queue_full) begin
-                        dropped_reg <= dropped_reg + 8'd1;
-                        dropped_sticky_reg <= 1'b1;
-                        done_reg <= 1'b1;
-                    end else begin
-                        fstate_reg <= F_CAPTURE;
-                    end
-                end else if (status_due_reg && !queue_full) begin
-                    status_due_reg <= 1'b0;
-                    status_faults_reg <= 16'd0;
-                    status_faults_reg[LASERS-1:0] <= stalled;
-                    status_faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
-                    status_faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
-                    status_faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
-                    illegal_sticky_reg <= {LASERS{1'b0}};
-                    dropped_sticky_reg <= 1'b0;
-                    cmd_err_sticky_reg <= 1'b0;
-                    fstate_reg <= F_STATUS;
-                end
+        // decisions, a clock ahead; a capture goes first (the commit of the frame before must
+        // have landed: `full` is decided on it)
+        go_cap_reg <= deciding && cap_pending_reg && !queue_full;
+        go_drop_reg <= deciding && cap_pending_reg && queue_full;
+        go_stat_reg <= deciding && !cap_pending_reg && status_due_reg && !queue_full;
+
+        if (w_idle_reg) begin
+            fidx_reg <= 7'd0;
+            half_reg <= 1'b0;
+            slot_ahead_reg <= 8'd2;
+            shift_ahead_reg <= CAP_DATA[1];
+            shift_reg <= 1'b0;
+        end
+        if (go_drop_reg) begin
+            cap_pending_reg <= 1'b0;
+            dropped_reg <= dropped_reg + 8'd1;
+            dropped_sticky_reg <= 1'b1;
+            done_reg <= 1'b1;
+        end
+        if (go_cap_reg) begin
+            cap_pending_reg <= 1'b0;
+            w_idle_reg <= 1'b0;
+            w_cap_reg <= 1'b1;
+        end
+        if (go_stat_reg) begin
+            status_due_reg <= 1'b0;
+            status_faults_reg <= 16'd0;
+            status_faults_reg[LASERS-1:0] <= stalled;
+            status_faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
+            status_faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
+            status_faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
+            illegal_sticky_reg <= {LASERS{1'b0}};
+            dropped_sticky_reg <= 1'b0;
+            cmd_err_sticky_reg <= 1'b0;
+            w_idle_reg <= 1'b0;
+            w_prep_reg <= 1'b1;
+        end
+        if (w_prep_reg) begin
+            w_prep_reg <= 1'b0;
+            w_stat_reg <= 1'b1;
+        end
+        if (w_cap_reg) begin
+            half_reg <= ~half_reg;
+            if (half_reg) fidx_reg <= fidx_reg + 7'd1;
+            else lo_reg <= nibble;
+            slot_ahead_reg <= slot_ahead_reg + 8'd1;
+            shift_ahead_reg <= CAP_DATA[slot_ahead_reg];
+            shift_reg <= shift_ahead_reg;
+            if (flast) begin
+                done_reg <= 1'b1;
+                w_cap_reg <= 1'b0;
+                w_idle_reg <= 1'b1;
             end
-            F_CAPTURE: begin
-                half_reg <= ~half_reg;
-                if (half_reg) fidx_reg <= fidx_reg + 7'd1;
-                else lo_reg <= nibble;
-                shift_reg <= CAP_DATA_NEXT[{fidx_reg, half_reg}];
-                if (flast) begin
-                    done_reg <= 1'b1;
-                    shift_reg <= 1'b0;
-                    fstate_reg <= F_IDLE;
-                end
+        end
+        if (w_stat_reg) begin
+            fidx_reg <= fidx_reg + 7'd1;
+            if (flast) begin
+                w_stat_reg <= 1'b0;
+                w_idle_reg <= 1'b1;
             end
-            default: begin
-                fidx_reg <= fidx_reg + 7'd1;
-                if (flast) fstate_reg <= F_IDLE;
-            end
-        endcase
+        end
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
-            fstate_reg <= F_IDLE;
+            w_idle_reg <= 1'b1;
+            w_prep_reg <= 1'b0;
+            w_stat_reg <= 1'b0;
+            w_cap_reg <= 1'b0;
+            go_cap_reg <= 1'b0;
+            go_drop_reg <= 1'b0;
+            go_stat_reg <= 1'b0;
             shift_reg <= 1'b0;
             cap_pending_reg <= 1'b0;
             status_due_reg <= 1'b1;

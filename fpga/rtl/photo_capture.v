@@ -164,7 +164,9 @@ module photo_capture #(
             width_reg <= cur_width_reg;
             fall_count_reg <= count;
             rise_dt_reg <= cur_rise_dt_reg;
-            rise_span_reg <= (step && cur_span_wait_reg) ? since_step : cur_rise_span_reg;
+            // a rise span still open is since_step if the step is now, else the wait below
+            // writes it at the step: either way the choice does not depend on `step`
+            rise_span_reg <= cur_span_wait_reg ? since_step : cur_rise_span_reg;
             fall_dt_reg <= since_step;
             fall_span_reg <= since_step;
         end else if (step) begin
