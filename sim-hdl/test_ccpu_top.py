@@ -92,6 +92,21 @@ def test_corrupt_commands_are_counted_and_ignored():
 
 
 @pytest.mark.hdl
+def test_a_uart_too_slow_for_the_frames_drops_whole_frames_and_says_so():
+    """500 kbaud drains about one frame a revolution against two made (a CAPTURE and a STATUS):
+    the queue fills, new CAPTURE frames are dropped whole, STATUS reports it, and every frame
+    that is sent still arrives intact and in sequence."""
+    cfg = BenchConfig(
+        scene=dict(SHORT_SCENE), mode="acquisition", fixes=5, clocks_per_count=8, baud=500_000
+    )
+    cfg.max_revs = 10.0
+    r = run(cfg, seed=108)
+    assert any("FRAME_DROPPED" in f for f in r["status_faults"]), r["status_faults"]
+    assert r["captures"] >= 2
+    assert r["crc_errors"] == 0 and r["stats"]["resyncs"] == 0 and r["stats"]["seq_gaps"] == 0
+
+
+@pytest.mark.hdl
 def test_verilator_sends_the_same_bytes_as_icarus():
     """The fast simulator is only worth using if it runs the same design: every UART byte the
     CCPU sends, and when, must match Icarus on a run with noise and tracking commands."""
