@@ -1,4 +1,5 @@
-"""input_filter: pulses shorter than min_width never pass, longer ones pass with a fixed delay."""
+"""input_filter: pulses shorter than min_width never pass, longer ones pass with a fixed delay;
+a new min_width applies from the next edge."""
 
 from __future__ import annotations
 
@@ -88,6 +89,23 @@ async def random_chatter_never_passes_a_short_glitch(dut):
     for cycles in by_bit.values():
         gaps = [b - a for a, b in zip(cycles, cycles[1:], strict=False)]
         assert all(g >= 6 for g in gaps), gaps  # every passed level held >= min_width
+
+
+@cocotb.test()
+async def a_new_width_set_while_idle_applies_to_the_next_edge(dut):
+    tb = TB(dut)
+    await reset(dut)
+    latencies = []
+    for width in (4, 9, 2, 1, 6):
+        dut.min_width.value = width
+        await ClockCycles(dut.clk, 20)  # nothing moves on the inputs meanwhile
+        start = await tb.drive(2, 1)
+        await ClockCycles(dut.clk, 12)
+        await tb.drive(2, 0)
+        await ClockCycles(dut.clk, 20)
+        rises = [c for c, b, v in tb.edges if b == 2 and v == 1]
+        latencies.append(rises[-1] - start)
+    assert [lat - latencies[0] for lat in latencies] == [0, 5, -2, -3, 2], latencies
 
 
 @pytest.mark.hdl

@@ -20,18 +20,32 @@ module input_filter #(
     output wire [WIDTH-1:0]    fall        // one-clock strobe when level goes low
 );
 
+    localparam integer HALF = (WIDTH + 1) / 2;
+    localparam [WIDTH-1:0] LO = {WIDTH{1'b1}} >> (WIDTH - HALF);  // the bits work_lo_reg watches
+
     reg [WIDTH-1:0]    meta_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    sync_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    level_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    rise_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    fall_reg = {WIDTH{1'b0}};
     reg [FILTER_W-1:0] held_mem [0:WIDTH-1];  // clocks the new level has held, per bit
-    // some bit may differ from its level this clock: registered, so the skip is off the
-    // per-bit paths. A bit can only differ if it differed a clock ago or its synchroniser moved.
-    reg                work_reg = 1'b0;
-    reg [FILTER_W-1:0] limit_reg = {FILTER_W{1'b0}};  // accept when held reaches this
+    // held == limit, per bit, kept with each update of held so the accept is a LUT away from
+    // registers: next = held + 1 == limit while counting, limit == 0 after a restart
+    reg [WIDTH-1:0]    due_reg = {WIDTH{1'b1}};
+    // some bit may differ from its level this clock, or the width changed: registered in two
+    // halves, so the skip is off the per-bit paths. A bit can only differ if it differed a clock
+    // ago or its synchroniser moved.
+    reg                work_lo_reg = 1'b1;
+    reg                work_hi_reg = 1'b1;
+    reg [FILTER_W-1:0] limit_reg = {FILTER_W{1'b0}};     // accept when held reaches this
+    reg [FILTER_W-1:0] limit_m1_reg = {FILTER_W{1'b1}};  // limit - 1 (all ones for 0: unused)
+    reg                limit_zero_reg = 1'b1;
+    reg                limit_moved_reg = 1'b1;  // the width changed a clock ago
+    wire [FILTER_W-1:0] limit_next = (min_width == 0) ? {FILTER_W{1'b0}} : min_width - 1'b1;
+    wire                work = work_lo_reg || work_hi_reg;
 
     wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
+    wire [WIDTH-1:0] active = differs | (meta_reg ^ sync_reg);
 
     assign level = level_reg;
     assign rise = rise_reg;
@@ -45,27 +59,36 @@ module input_filter #(
     always @(posedge clk) begin
         meta_reg <= in_async;
         sync_reg <= meta_reg;
-        work_reg <= (differs != 0) || (meta_reg != sync_reg);
-        limit_reg <= (min_width == 0) ? {FILTER_W{1'b0}} : min_width - 1'b1;
+        // a new width restarts every count (below) with its own `due`
+        work_lo_reg <= ((active & LO) != 0) || limit_moved_reg || rst;
+        limit_moved_reg <= (limit_next != limit_reg);
+        work_hi_reg <= (active & ~LO) != 0;
+        limit_reg <= limit_next;
+        // each a function of min_width alone: a LUT per bit
+        limit_m1_reg <= (min_width <= 1) ? {FILTER_W{1'b1}} : min_width - {{(FILTER_W-2){1'b0}}, 2'd2};
+        limit_zero_reg <= (min_width <= 1);
     end
 
     always @(posedge clk) begin
-        if (rise_reg != 0) rise_reg <= {WIDTH{1'b0}};
-        if (fall_reg != 0) fall_reg <= {WIDTH{1'b0}};
+        rise_reg <= {WIDTH{1'b0}};
+        fall_reg <= {WIDTH{1'b0}};
         if (rst) begin
             level_reg <= {WIDTH{1'b0}};
+            due_reg <= {WIDTH{limit_zero_reg}};
             for (i = 0; i < WIDTH; i = i + 1) held_mem[i] <= {FILTER_W{1'b0}};
-        end else if (work_reg) begin
+        end else if (work) begin
             for (i = 0; i < WIDTH; i = i + 1) begin
-                if (!differs[i]) begin
+                if (!differs[i] || due_reg[i]) begin
                     held_mem[i] <= {FILTER_W{1'b0}};
-                end else if (held_mem[i] == limit_reg) begin
+                    due_reg[i] <= limit_zero_reg;
+                end else begin
+                    held_mem[i] <= held_mem[i] + 1'b1;
+                    due_reg[i] <= (held_mem[i] == limit_m1_reg);
+                end
+                if (differs[i] && due_reg[i]) begin
                     level_reg[i] <= sync_reg[i];
                     rise_reg[i] <= sync_reg[i];
                     fall_reg[i] <= ~sync_reg[i];
-                    held_mem[i] <= {FILTER_W{1'b0}};
-                end else begin
-                    held_mem[i] <= held_mem[i] + 1'b1;
                 end
             end
         end
