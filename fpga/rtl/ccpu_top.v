@@ -53,14 +53,30 @@ module ccpu_top #(
     localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
     localparam integer STAT_BYTES = CCPU_STATUS_LEN;
 
+    // ------------------------------------------------------------ reset
+    // The reset, registered once per block that uses it (reset_copy): each copy drives one
+    // block, so no single net carries it across the chip (the iCE40's global buffers are taken
+    // by the clock and the widest enables). Every copy follows rst a clock later.
+    localparam integer R_RX = 0, R_CMD = 1, R_IN = 2, R_MOTOR = 3, R_SEQ = 3 + LASERS,
+                       R_CAP = 4 + LASERS, R_TOP = 4 + LASERS + PHOTOS, R_QUEUE = R_TOP + 1,
+                       R_TX = R_TOP + 2, RESETS = R_TOP + 3;
+    wire [RESETS-1:0] rsts;
+    genvar r;
+    generate
+        for (r = 0; r < RESETS; r = r + 1) begin : reset_tree
+            reset_copy copy (.clk(clk), .rst(rst), .rst_out(rsts[r]));
+        end
+    endgenerate
+    wire rst_top = rsts[R_TOP];
+
     // ------------------------------------------------------------ time base
     reg [7:0] us_div_reg = 8'd0;
     reg       tick_us_reg = 1'b0;
     always @(posedge clk) begin
         tick_us_reg <= 1'b0;
-        if (rst || us_div_reg == US_DIV[7:0] - 8'd1) begin
+        if (rst_top || us_div_reg == US_DIV[7:0] - 8'd1) begin
             us_div_reg <= 8'd0;
-            tick_us_reg <= ~rst;
+            tick_us_reg <= ~rst_top;
         end else begin
             us_div_reg <= us_div_reg + 8'd1;
         end
@@ -81,7 +97,7 @@ module ccpu_top #(
     wire [7:0]          last_seq;
 
     uart_rx #(.CLK_HZ(CLK_HZ), .BAUD(BAUD)) rx (
-        .clk(clk), .rst(rst), .rxd(rxd), .data(rx_byte), .valid(rx_valid),
+        .clk(clk), .rst(rsts[R_RX]), .rxd(rxd), .data(rx_byte), .valid(rx_valid),
         /* verilator lint_off PINCONNECTEMPTY */
         .framing_error()
         /* verilator lint_on PINCONNECTEMPTY */
@@ -91,7 +107,7 @@ module ccpu_top #(
         .LASERS(LASERS), .COUNTER_WIDTH(W), .AGE_W(AGE_W), .DEFAULT_MODE(CCPU_MODE_ACQUISITION),
         .DEFAULT_GLITCH(DEFAULT_GLITCH[7:0]), .DEFAULT_TIMEOUT_US(DEFAULT_TIMEOUT_US)
     ) cmd (
-        .clk(clk), .rst(rst), .rx_data(rx_byte), .rx_valid(rx_valid),
+        .clk(clk), .rst(rsts[R_CMD]), .rx_data(rx_byte), .rx_valid(rx_valid),
         .mode(mode), .laser_mask(laser_mask), .glitch_width(glitch_width),
         .timeout_us(timeout_us), .win_lo(win_lo), .win_hi(win_hi),
         .status_request(status_request), .cmd_ok(cmd_ok), .cmd_error(cmd_error),
@@ -111,7 +127,7 @@ module ccpu_top #(
     always @(posedge clk) filter_width <= (glitch_width > 8'd15) ? 4'd15 : glitch_width[3:0];
 
     input_filter #(.WIDTH(IN_W), .FILTER_W(4)) inputs (
-        .clk(clk), .rst(rst), .min_width(filter_width),
+        .clk(clk), .rst(rsts[R_IN]), .min_width(filter_width),
         .in_async({photo, beam, enc_b, enc_a}),
         .level(in_level), .rise(in_rise), .fall(in_fall)
     );
@@ -145,11 +161,12 @@ module ccpu_top #(
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : motor
             quad_decoder #(.X2_XOR(X2_XOR)) dec (
-                .clk(clk), .rst(rst), .a(in_level[g]), .b(in_level[LASERS + g]),
+                .clk(clk), .rst(rsts[R_MOTOR + g]), .a(in_level[g]), .b(in_level[LASERS + g]),
                 .step(steps[g]), .up(ups[g]), .illegal(illegal[g])
             );
             angle_counter #(.COUNTER_WIDTH(W), .AGE_W(AGE_W)) ctr (
-                .clk(clk), .rst(rst), .step(steps[g]), .up(ups[g]), .beam_rise(beam_rise[g]),
+                .clk(clk), .rst(rsts[R_MOTOR + g]), .step(steps[g]), .up(ups[g]),
+                .beam_rise(beam_rise[g]),
                 .tick_us(tick_us_reg), .timeout_us(timeout_us),
                 .count(counts[g*W +: W]), .rev_count(rev_counts[g*W +: W]),
                 .zeroed(zeroed[g]), .rev_valid(rev_valid[g]), .stalled(stalled[g])
@@ -178,7 +195,7 @@ module ccpu_top #(
         .LASERS(LASERS), .COUNTER_WIDTH(W), .COUNTS_PER_REV(COUNTS_PER_REV),
         .DRAIN_STEPS(DRAIN_STEPS)
     ) seq (
-        .clk(clk), .rst(rst), .mode(mode), .laser_mask(laser_mask),
+        .clk(clk), .rst(rsts[R_SEQ]), .mode(mode), .laser_mask(laser_mask),
         .zeroed(zeroed), .stalled(stalled), .rev_valid(rev_valid), .steps(steps),
         .beam_rise(beam_rise), .illegal(illegal), .counts(counts), .rev_counts(rev_counts),
         .win_lo(win_lo), .win_hi(win_hi),
@@ -220,7 +237,8 @@ module ccpu_top #(
             wire [27:0] shift_in;
             wire [27:0] shift_out;
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
-                .clk(clk), .rst(rst), .clear(capture_clear), .accept(capture_accept),
+                .clk(clk), .rst(rsts[R_CAP + g]), .clear(capture_clear),
+                .accept(capture_accept),
                 .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
                 .shift(g < FRAME_PHOTOS ? cap_shift : 1'b0), .shift_in(shift_in),
@@ -248,7 +266,7 @@ module ccpu_top #(
                 reg [FW-1:0] seg_reg = {FW{1'b0}};
                 wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
                 always @(posedge clk) begin
-                    if (rst) seg_reg <= {FW{1'b0}};
+                    if (rst_top) seg_reg <= {FW{1'b0}};
                     else if (cap_shift) seg_reg <= shifted[FW+3:4];
                 end
                 assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = seg_reg[3:0];
@@ -403,7 +421,7 @@ module ccpu_top #(
     reg        flast_reg = 1'b0;
     wire       flast = flast_reg;
     always @(posedge clk) begin
-        flast_reg <= !rst && ((w_cap_reg && {fidx_reg, half_reg} == CAP_LAST - 8'd1)
+        flast_reg <= !rst_top && ((w_cap_reg && {fidx_reg, half_reg} == CAP_LAST - 8'd1)
                     || (w_stat_reg && fidx_reg == STAT_BYTES[6:0] - 7'd1));
     end
 
@@ -422,9 +440,8 @@ module ccpu_top #(
     end
     wire deciding = w_idle_reg && !wr_commit_q && !go_cap_reg && !go_drop_reg && !go_stat_reg;
 
+    // status bookkeeping: what the next STATUS reports, snapshotted as it is decided
     always @(posedge clk) begin
-        done_reg <= 1'b0;
-        if (frame_start) cap_pending_reg <= 1'b1;
         illegal_sticky_reg <= illegal_sticky_reg | illegal;
         if (cmd_ok) cmds_ok_reg <= cmds_ok_reg + 8'd1;
         if (cmd_error) begin
@@ -441,30 +458,9 @@ module ccpu_top #(
             end
         end
         if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
-
-        // decisions, a clock ahead; a capture goes first (the commit of the frame before must
-        // have landed: `full` is decided on it)
-        go_cap_reg <= deciding && cap_pending_reg && !queue_full;
-        go_drop_reg <= deciding && cap_pending_reg && queue_full;
-        go_stat_reg <= deciding && !cap_pending_reg && status_due_reg && !queue_full;
-
-        if (w_idle_reg) begin
-            fidx_reg <= 7'd0;
-            half_reg <= 1'b0;
-            slot_ahead_reg <= 8'd2;
-            shift_ahead_reg <= CAP_DATA[1];
-            shift_reg <= 1'b0;
-        end
         if (go_drop_reg) begin
-            cap_pending_reg <= 1'b0;
             dropped_reg <= dropped_reg + 8'd1;
             dropped_sticky_reg <= 1'b1;
-            done_reg <= 1'b1;
-        end
-        if (go_cap_reg) begin
-            cap_pending_reg <= 1'b0;
-            w_idle_reg <= 1'b0;
-            w_cap_reg <= 1'b1;
         end
         if (go_stat_reg) begin
             status_due_reg <= 1'b0;
@@ -476,44 +472,8 @@ module ccpu_top #(
             illegal_sticky_reg <= {LASERS{1'b0}};
             dropped_sticky_reg <= 1'b0;
             cmd_err_sticky_reg <= 1'b0;
-            w_idle_reg <= 1'b0;
-            w_prep_reg <= 1'b1;
         end
-        if (w_prep_reg) begin
-            w_prep_reg <= 1'b0;
-            w_stat_reg <= 1'b1;
-        end
-        if (w_cap_reg) begin
-            half_reg <= ~half_reg;
-            if (half_reg) fidx_reg <= fidx_reg + 7'd1;
-            else lo_reg <= nibble;
-            slot_ahead_reg <= slot_ahead_reg + 8'd1;
-            shift_ahead_reg <= CAP_DATA[slot_ahead_reg];
-            shift_reg <= shift_ahead_reg;
-            if (flast) begin
-                done_reg <= 1'b1;
-                w_cap_reg <= 1'b0;
-                w_idle_reg <= 1'b1;
-            end
-        end
-        if (w_stat_reg) begin
-            fidx_reg <= fidx_reg + 7'd1;
-            if (flast) begin
-                w_stat_reg <= 1'b0;
-                w_idle_reg <= 1'b1;
-            end
-        end
-        // last, and only on the control registers: the reset stays off the data enables
-        if (rst) begin
-            w_idle_reg <= 1'b1;
-            w_prep_reg <= 1'b0;
-            w_stat_reg <= 1'b0;
-            w_cap_reg <= 1'b0;
-            go_cap_reg <= 1'b0;
-            go_drop_reg <= 1'b0;
-            go_stat_reg <= 1'b0;
-            shift_reg <= 1'b0;
-            cap_pending_reg <= 1'b0;
+        if (rst_top) begin
             status_due_reg <= 1'b1;
             status_timer_reg <= {STATUS_W{1'b0}};
             stalled_seen_reg <= {LASERS{1'b0}};
@@ -526,6 +486,48 @@ module ccpu_top #(
         end
     end
 
+    // decisions, a clock ahead; a capture goes first (the commit of the frame before must
+    // have landed: `full` is decided on it)
+    always @(posedge clk) begin
+        go_cap_reg <= !rst_top && deciding && cap_pending_reg && !queue_full;
+        go_drop_reg <= !rst_top && deciding && cap_pending_reg && queue_full;
+        go_stat_reg <= !rst_top && deciding && !cap_pending_reg && status_due_reg && !queue_full;
+        done_reg <= go_drop_reg || (w_cap_reg && flast);
+        if (frame_start) cap_pending_reg <= 1'b1;
+        if (go_drop_reg || go_cap_reg) cap_pending_reg <= 1'b0;
+        if (rst_top) cap_pending_reg <= 1'b0;
+    end
+
+    // the writer's state
+    always @(posedge clk) begin
+        w_idle_reg <= (w_idle_reg && !go_cap_reg && !go_stat_reg) || (w_cap_reg && flast)
+                      || (w_stat_reg && flast) || rst_top;
+        w_prep_reg <= go_stat_reg && !rst_top;
+        w_stat_reg <= (w_prep_reg || (w_stat_reg && !flast)) && !rst_top;
+        w_cap_reg <= (go_cap_reg || (w_cap_reg && !flast)) && !rst_top;
+    end
+
+    // the slot counters and the chain's shift, by state
+    always @(posedge clk) begin
+        if (w_idle_reg) begin
+            fidx_reg <= 7'd0;
+            half_reg <= 1'b0;
+            slot_ahead_reg <= 8'd2;
+            shift_ahead_reg <= CAP_DATA[1];
+            shift_reg <= 1'b0;
+        end
+        if (w_cap_reg) begin
+            half_reg <= ~half_reg;
+            if (half_reg) fidx_reg <= fidx_reg + 7'd1;
+            else lo_reg <= nibble;
+            slot_ahead_reg <= slot_ahead_reg + 8'd1;
+            shift_ahead_reg <= CAP_DATA[slot_ahead_reg];
+            shift_reg <= shift_ahead_reg;
+        end
+        if (w_stat_reg) fidx_reg <= fidx_reg + 7'd1;
+        if (rst_top) shift_reg <= 1'b0;
+    end
+
     // ------------------------------------------------------------ frames out
     wire [7:0] q_data;
     wire       q_valid;
@@ -536,20 +538,20 @@ module ccpu_top #(
     wire       s_ready;
 
     frame_queue #(.SLOTS(4)) queue (
-        .clk(clk), .rst(rst),
+        .clk(clk), .rst(rsts[R_QUEUE]),
         .wr_addr(wr_addr_q), .wr_data(wr_data_q), .wr_en(wr_en_q), .wr_commit(wr_commit_q),
         .wr_len(wr_len_q), .full(queue_full),
         .out_data(q_data), .out_valid(q_valid), .out_last(q_last), .out_ready(q_ready)
     );
 
     slip_tx framer (
-        .clk(clk), .rst(rst),
+        .clk(clk), .rst(rsts[R_TX]),
         .in_data(q_data), .in_valid(q_valid), .in_last(q_last), .in_ready(q_ready),
         .out_data(s_data), .out_valid(s_valid), .out_ready(s_ready)
     );
 
     uart_tx #(.CLK_HZ(CLK_HZ), .BAUD(BAUD)) tx (
-        .clk(clk), .rst(rst), .in_data(s_data), .in_valid(s_valid), .in_ready(s_ready),
+        .clk(clk), .rst(rsts[R_TX]), .in_data(s_data), .in_valid(s_valid), .in_ready(s_ready),
         .txd(txd),
         /* verilator lint_off PINCONNECTEMPTY */
         .busy()

@@ -1,0 +1,32 @@
+"""reset_copy: asserted from the start, then the reset a clock later, edge for edge."""
+
+from __future__ import annotations
+
+import random
+
+import cocotb
+import pytest
+from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge
+from hdl_runner import run_bench
+
+
+@cocotb.test()
+async def the_copy_is_asserted_at_start_and_follows_a_clock_later(dut):
+    dut.rst.value = 0
+    await ReadOnly()
+    assert int(dut.rst_out.value) == 1  # from configuration, before any clock
+    rng = random.Random(5)
+    driven = []
+    for _ in range(60):
+        await FallingEdge(dut.clk)
+        level = rng.getrandbits(1)
+        dut.rst.value = level
+        driven.append(level)
+        await RisingEdge(dut.clk)
+        await ReadOnly()
+        assert int(dut.rst_out.value) == driven[-1]
+
+
+@pytest.mark.hdl
+def test_reset_copy():
+    run_bench("tb_reset_copy", ["reset_copy.v"], "test_reset_copy", {}, seed=17)
