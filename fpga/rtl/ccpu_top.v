@@ -57,8 +57,9 @@ module ccpu_top #(
     // The reset, registered once per block that uses it (reset_copy): each copy drives one
     // block, so no single net carries it across the chip (the iCE40's global buffers are taken
     // by the clock and the widest enables). Every copy follows rst a clock later.
+    // (the captures share one: their reset reaches a few control flip-flops each)
     localparam integer R_RX = 0, R_CMD = 1, R_IN = 2, R_MOTOR = 3, R_SEQ = 3 + LASERS,
-                       R_CAP = 4 + LASERS, R_TOP = 4 + LASERS + PHOTOS, R_QUEUE = R_TOP + 1,
+                       R_CAP = 4 + LASERS, R_TOP = 5 + LASERS, R_QUEUE = R_TOP + 1,
                        R_TX = R_TOP + 2, RESETS = R_TOP + 3;
     wire [RESETS-1:0] rsts;
     genvar r;
@@ -237,7 +238,7 @@ module ccpu_top #(
             wire [27:0] shift_in;
             wire [27:0] shift_out;
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
-                .clk(clk), .rst(rsts[R_CAP + g]), .clear(capture_clear),
+                .clk(clk), .rst(rsts[R_CAP]), .clear(capture_clear),
                 .accept(capture_accept),
                 .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
@@ -299,6 +300,8 @@ module ccpu_top #(
     reg [7:0]          cmd_errors_reg = 8'd0;
     reg [7:0]          dropped_reg = 8'd0;
     reg [15:0]         status_faults_reg = 16'd0;   // snapshot for the frame being written
+    reg                status_poke_reg = 1'b0;      // a command, a request or a stall change
+    reg                timer_end_reg = 1'b0;        // the timer is at its last microsecond
 
     // ------------------------------------------------------------ frame writer
     // STATUS: one byte a clock from a word register. CAPTURE: two clocks a byte (low nibble,
@@ -330,13 +333,11 @@ module ccpu_top #(
     localparam [255:0] CAP_DATA = cap_data_slots(0);
     localparam [7:0]   CAP_LAST = 2 * CAP_BYTES[7:0] + 8'd1;  // the high nibble of the last byte
 
-    // The writer's state, one-hot: idle, preparing a STATUS (its fault word is snapshotted, and
-    // reaches the word pipeline a clock later), writing a STATUS, writing a CAPTURE. Leaving idle
-    // is decided a clock ahead from registers (go_*_reg), so the choice is off the state's
+    // The writer's state, one-hot: idle, writing a STATUS, writing a CAPTURE. Leaving idle is
+    // decided a clock ahead from registers (go_*_reg), so the choice is off the state's
     // enables; the conditions still hold when it is acted on, because only this writer commits
     // to the queue and a decision waits for the last commit to land.
     reg             w_idle_reg = 1'b1;
-    reg             w_prep_reg = 1'b0;
     reg             w_stat_reg = 1'b0;
     reg             w_cap_reg = 1'b0;
     reg             go_cap_reg = 1'b0;
@@ -373,10 +374,10 @@ module ccpu_top #(
     endfunction
 
     // STATUS body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
-    // words. The word for bytes 4k+1..4k+4 is picked into next_word_reg a byte ahead by a
-    // one-hot select (an AND-OR of the five words that are not constants: two LUT levels, where
-    // an 8:1 multiplexer took four), loaded whole into stat_word_reg as byte 4k is written (the
-    // type byte, or the last byte of the word before) and shifted out a byte a clock.
+    // words. The word for bytes 4k+1..4k+4 is picked by a one-hot select (an AND-OR of the five
+    // words that are not constants, where an 8:1 multiplexer took a level more), loaded whole
+    // into stat_word_reg as byte 4k is written (the type byte, or the last byte of the word
+    // before) and shifted out a byte a clock.
     wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
     wire [31:0] stat_words [0:7];
     generate
@@ -394,8 +395,7 @@ module ccpu_top #(
     assign stat_words[6] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
     assign stat_words[7] = 32'd0;
 
-    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word next_word_reg takes
-    reg [31:0] next_word_reg = 32'd0;
+    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word stat_word_reg takes next
     reg        word_load_reg = 1'b1;   // this byte is the last of a word: load the next one
     reg [31:0] stat_word_reg = 32'd0;
     reg [31:0] picked;
@@ -408,9 +408,8 @@ module ccpu_top #(
     always @(posedge clk) begin
         if (!w_stat_reg) word_sel_reg <= 8'd1;
         else if (fidx_reg[1:0] == 2'd2) word_sel_reg <= {word_sel_reg[6:0], 1'b0};
-        next_word_reg <= picked;
         word_load_reg <= !w_stat_reg || (fidx_reg[1:0] == 2'd3);
-        if (word_load_reg) stat_word_reg <= next_word_reg;
+        if (word_load_reg) stat_word_reg <= picked;
         else stat_word_reg <= {8'd0, stat_word_reg[31:8]};
     end
     wire [7:0] stat_byte = (fidx_reg == 7'd0) ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
@@ -449,15 +448,19 @@ module ccpu_top #(
             cmd_err_sticky_reg <= 1'b1;
         end
         stalled_seen_reg <= stalled;
+        // both registered, so a STATUS is due a clock after its cause (the timer moves once a
+        // microsecond, so its end is known long before the tick)
+        timer_end_reg <= (status_timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1);
+        status_poke_reg <= cmd_ok || status_request || stalled != stalled_seen_reg;
         if (tick_us_reg) begin
-            if (status_timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1) begin
+            if (timer_end_reg) begin
                 status_timer_reg <= {STATUS_W{1'b0}};
                 status_due_reg <= 1'b1;
             end else begin
                 status_timer_reg <= status_timer_reg + 1'b1;
             end
         end
-        if (cmd_ok || status_request || stalled != stalled_seen_reg) status_due_reg <= 1'b1;
+        if (status_poke_reg) status_due_reg <= 1'b1;
         if (go_drop_reg) begin
             dropped_reg <= dropped_reg + 8'd1;
             dropped_sticky_reg <= 1'b1;
@@ -502,8 +505,7 @@ module ccpu_top #(
     always @(posedge clk) begin
         w_idle_reg <= (w_idle_reg && !go_cap_reg && !go_stat_reg) || (w_cap_reg && flast)
                       || (w_stat_reg && flast) || rst_top;
-        w_prep_reg <= go_stat_reg && !rst_top;
-        w_stat_reg <= (w_prep_reg || (w_stat_reg && !flast)) && !rst_top;
+        w_stat_reg <= (go_stat_reg || (w_stat_reg && !flast)) && !rst_top;
         w_cap_reg <= (go_cap_reg || (w_cap_reg && !flast)) && !rst_top;
     end
 
