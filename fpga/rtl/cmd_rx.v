@@ -108,29 +108,49 @@ module cmd_rx #(
     wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
     wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
 
-    // A frame is decided in two registered steps after its END is classified (the next byte is
-    // at least a UART byte time away): first what it is, then applying it.
-    reg decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
-    reg apply_reg = 1'b0;      // classified: apply or refuse
-    reg is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that command
-    reg is_mode_reg = 1'b0;
-    reg is_window_reg = 1'b0;
-    reg is_config_reg = 1'b0;
-
-    wire good = !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
+    // What the frame in the buffer would be, registered from the buffer, the count and the CRC
+    // on every clock: they settle a clock after each byte, long before the frame's END is
+    // classified (the next byte is at least a UART byte time away).
+    reg              crc_zero_reg = 1'b0;
+    reg              type_status_reg = 1'b0;  // each: type and length of that command
+    reg              type_mode_reg = 1'b0;
+    reg              type_window_reg = 1'b0;
+    reg              type_config_reg = 1'b0;
+    reg              mode_in_range_reg = 1'b0;
+    reg [LASERS-1:0] win_laser_reg = {LASERS{1'b0}};  // one-hot: the window's laser
+    reg              timeout_over_reg = 1'b0;         // beyond the age counter: saturate
+    integer l;
     always @(posedge clk) begin
-        apply_reg <= decide_reg;
-        if (decide_reg) begin
-            is_status_reg <= good && f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
-            is_mode_reg <= good && f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE
-                           && b0 <= CCPU_MODE_TRACKING;
-            is_window_reg <= good && f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW
-                             && {24'd0, b0} < LASERS;
-            is_config_reg <= good && f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
-        end
+        crc_zero_reg <= (crc_reg == 16'h0000);
+        type_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
+        type_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE;
+        type_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW;
+        type_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
+        mode_in_range_reg <= (b0 <= CCPU_MODE_TRACKING);
+        for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (b0 == l[7:0]);
+        timeout_over_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
     end
 
-    wire accepted = is_status_reg || is_mode_reg || is_window_reg || is_config_reg;
+    // A frame is decided in two registered steps after its END is classified: first what it
+    // is (each verdict a strobe that is also its registers' enable), then applying it.
+    reg              decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
+    reg              apply_reg = 1'b0;      // classified: apply or refuse
+    reg              is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that
+    reg              is_mode_reg = 1'b0;    // command, in its apply clock
+    reg              is_config_reg = 1'b0;
+    reg [LASERS-1:0] is_window_reg = {LASERS{1'b0}};  // per laser
+
+    // every command is at least type, seq and crc, so a command length implies n_reg >= 4
+    wire good = decide_reg && !bad_reg && crc_zero_reg;
+    always @(posedge clk) begin
+        apply_reg <= decide_reg;
+        is_status_reg <= good && type_status_reg;
+        is_mode_reg <= good && type_mode_reg && mode_in_range_reg;
+        is_config_reg <= good && type_config_reg;
+        is_window_reg <= (good && type_window_reg) ? win_laser_reg : {LASERS{1'b0}};
+    end
+
+    wire accepted = is_status_reg || is_mode_reg || (is_window_reg != 0) || is_config_reg;
 
     // the buffer, written through the one-hot index classified with the byte
     integer k;
@@ -141,14 +161,11 @@ module cmd_rx #(
     end
 
     // the windows: not reset, so the reset's fan-out stays off their enables
-    integer l;
     always @(posedge clk) begin
-        if (apply_reg && is_window_reg) begin
-            for (l = 0; l < LASERS; l = l + 1) begin
-                if (b0 == l[7:0]) begin
-                    lo_reg[l*W +: W] <= b1_4[W-1:0];
-                    hi_reg[l*W +: W] <= b5_8[W-1:0];
-                end
+        for (l = 0; l < LASERS; l = l + 1) begin
+            if (is_window_reg[l]) begin
+                lo_reg[l*W +: W] <= b1_4[W-1:0];
+                hi_reg[l*W +: W] <= b5_8[W-1:0];
             end
         end
     end
@@ -158,16 +175,15 @@ module cmd_rx #(
         ok_reg <= 1'b0;
         err_reg <= 1'b0;
         decide_reg <= 1'b0;
+        // each register's enable is its own command's verdict (a strobe in the apply clock)
+        if (is_mode_reg) mode_reg <= b0;
+        if (is_config_reg) begin
+            mask_reg <= b0[LASERS-1:0];
+            glitch_reg <= b1;
+            timeout_reg <= timeout_over_reg ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+        end
         if (apply_reg) begin
             // the frame decided last clock: apply it or refuse it, then start afresh
-            // each register's enable is its own command's flag (which implies accepted)
-            if (is_mode_reg) mode_reg <= b0;
-            if (is_config_reg) begin
-                mask_reg <= b0[LASERS-1:0];
-                glitch_reg <= b1;
-                timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
-                               ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
-            end
             if (accepted) begin
                 ok_reg <= 1'b1;
                 seq_reg <= f_seq;

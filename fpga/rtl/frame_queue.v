@@ -30,7 +30,9 @@ module frame_queue #(
     localparam integer SLOT_BYTES = 128;  // wr_addr is 7 bits
     localparam integer SLOT_W = $clog2(SLOTS);
     localparam integer ADDR_W = SLOT_W + 7;
-    localparam [1:0] R_IDLE = 2'd0, R_FETCH = 2'd1, R_LOAD = 2'd2, R_SEND = 2'd3;
+    // R_SEND waits for the handshake; R_NEXT acts on it a clock later, so the reader's ready
+    // only reaches the output valid and the state register
+    localparam [2:0] R_IDLE = 3'd0, R_FETCH = 3'd1, R_LOAD = 3'd2, R_SEND = 3'd3, R_NEXT = 3'd4;
 
     reg [7:0]        mem [0:SLOTS*SLOT_BYTES-1];
     reg [7:0]        mem_q = 8'd0;
@@ -39,7 +41,7 @@ module frame_queue #(
 
     reg [SLOT_W:0]   wr_ptr_reg = {(SLOT_W+1){1'b0}};
     reg [SLOT_W:0]   rd_ptr_reg = {(SLOT_W+1){1'b0}};
-    reg [1:0]        rstate_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
+    reg [2:0]        rstate_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
     reg [7:0]        idx_reg = 8'd0;        // payload byte being sent (seq is byte 1)
     reg [7:0]        seq_reg = 8'd0;
     reg [7:0]        out_data_reg = 8'd0;
@@ -48,17 +50,19 @@ module frame_queue #(
 
     wire [SLOT_W-1:0] wr_slot = wr_ptr_reg[SLOT_W-1:0];
     wire [SLOT_W-1:0] rd_slot = rd_ptr_reg[SLOT_W-1:0];
-    wire [6:0] rd_len = len_mem[rd_slot];
     wire [7:0] idx_next = idx_reg + 8'd1;
-    // byte k of the payload is slot byte k-1 for k >= 2 (seq is inserted at 1)
-    wire [6:0] slot_addr_next = (idx_next == 8'd1) ? 7'd0 : idx_next[6:0] - 7'd1;
+    // byte k of the payload is slot byte k-1 for k >= 2 (seq is inserted at 1), so the address
+    // fetched for byte idx_reg + 1 is idx_reg
+    reg [6:0]  len_reg = 7'd0;   // the frame being sent: its slot's length, latched at its start
+    reg        last_reg = 1'b0;  // idx_reg is the frame's last byte, known a clock before R_LOAD
+    reg        at_seq_reg = 1'b0;  // idx_reg is the sequence number's place, likewise
 
     // full, registered from the pointers' next values, so it is exact and off the writer's path;
     // a frame read out frees a slot (a write cannot fill the queue in the same clock), which
     // keeps the reader's ready chain out of the pointer arithmetic
     reg             full_reg = 1'b0;
     wire            wr_advance = wr_commit && !full_reg;
-    wire            rd_advance = (rstate_reg == R_SEND) && out_ready && out_last_reg;
+    wire            rd_advance = (rstate_reg == R_NEXT) && out_last_reg;
     wire [SLOT_W:0] wr_ptr_next = wr_ptr_reg + {{SLOT_W{1'b0}}, wr_advance};
     always @(posedge clk)
         full_reg <= !rst && !rd_advance && (wr_ptr_next - rd_ptr_reg == SLOTS[SLOT_W:0]);
@@ -90,40 +94,49 @@ module frame_queue #(
         end
     end
 
+    // the reset comes last and touches only the control registers, so it stays off the data
+    // registers' enables
     always @(posedge clk) begin
+        case (rstate_reg)
+            R_IDLE: if (waiting_reg) begin
+                idx_reg <= 8'd0;
+                rd_addr_reg <= {rd_slot, 7'd0};
+                len_reg <= len_mem[rd_slot];
+                rstate_reg <= R_FETCH;
+            end
+            R_FETCH: begin
+                last_reg <= (idx_reg == {1'b0, len_reg});
+                at_seq_reg <= (idx_reg == 8'd1);
+                rstate_reg <= R_LOAD;
+            end
+            R_LOAD: begin
+                out_data_reg <= at_seq_reg ? seq_reg : mem_q;
+                out_last_reg <= last_reg;
+                out_valid_reg <= 1'b1;
+                rstate_reg <= R_SEND;
+            end
+            R_SEND: if (out_ready) begin
+                out_valid_reg <= 1'b0;
+                rstate_reg <= R_NEXT;
+            end
+            R_NEXT: begin
+                if (out_last_reg) begin
+                    rd_ptr_reg <= rd_ptr_reg + 1'b1;
+                    seq_reg <= seq_reg + 8'd1;
+                    rstate_reg <= R_IDLE;
+                end else begin
+                    idx_reg <= idx_next;
+                    rd_addr_reg <= {rd_slot, idx_reg[6:0]};
+                    rstate_reg <= R_FETCH;
+                end
+            end
+            default: rstate_reg <= R_IDLE;
+        endcase
         if (rst) begin
             rd_ptr_reg <= {(SLOT_W+1){1'b0}};
             rstate_reg <= R_IDLE;
             out_valid_reg <= 1'b0;
             seq_reg <= 8'd0;
-        end else begin
-            case (rstate_reg)
-                R_IDLE: if (waiting_reg) begin
-                    idx_reg <= 8'd0;
-                    rd_addr_reg <= {rd_slot, 7'd0};
-                    rstate_reg <= R_FETCH;
-                end
-                R_FETCH: rstate_reg <= R_LOAD;
-                R_LOAD: begin
-                    out_data_reg <= (idx_reg == 8'd1) ? seq_reg : mem_q;
-                    out_last_reg <= (idx_reg == {1'b0, rd_len});
-                    out_valid_reg <= 1'b1;
-                    rstate_reg <= R_SEND;
-                end
-                R_SEND: if (out_ready) begin
-                    out_valid_reg <= 1'b0;
-                    if (out_last_reg) begin
-                        rd_ptr_reg <= rd_ptr_reg + 1'b1;
-                        seq_reg <= seq_reg + 8'd1;
-                        rstate_reg <= R_IDLE;
-                    end else begin
-                        idx_reg <= idx_next;
-                        rd_addr_reg <= {rd_slot, slot_addr_next};
-                        rstate_reg <= R_FETCH;
-                    end
-                end
-                default: rstate_reg <= R_IDLE;
-            endcase
         end
     end
 

@@ -152,19 +152,31 @@ module laser_sequencer #(
 
     // tracking windows: [lo, hi), or wrapping past zero when lo > hi. Counts move one step at a
     // time, so a motor is inside its window from the clock its count equals lo until it
-    // equals hi: two equality tests instead of two magnitude comparisons per laser, registered
-    // (the window follows the count two clocks behind).
-    reg [LASERS-1:0] at_lo_reg = {LASERS{1'b0}};
-    reg [LASERS-1:0] at_hi_reg = {LASERS{1'b0}};
+    // equals hi: two equality tests instead of two magnitude comparisons per laser, each
+    // registered in bytes (two LUT levels from the counter) and the bytes ANDed where the
+    // window flag is kept (the window follows the count two clocks behind).
+    localparam integer NQ = (W + 7) / 8;
     genvar g;
+    genvar q;
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : window
-            wire [W-1:0] c = counts[g*W +: W];
+            wire [NQ-1:0] lo_eq;
+            wire [NQ-1:0] hi_eq;
+            for (q = 0; q < NQ; q = q + 1) begin : part
+                localparam integer LO = g * W + 8 * q;
+                localparam integer QW = (W - 8 * q < 8) ? W - 8 * q : 8;
+                reg lo_eq_reg = 1'b0;
+                reg hi_eq_reg = 1'b0;
+                always @(posedge clk) begin
+                    lo_eq_reg <= (counts[LO +: QW] == win_lo[LO +: QW]);
+                    hi_eq_reg <= (counts[LO +: QW] == win_hi[LO +: QW]);
+                end
+                assign lo_eq[q] = lo_eq_reg;
+                assign hi_eq[q] = hi_eq_reg;
+            end
             always @(posedge clk) begin
-                at_lo_reg[g] <= (c == win_lo[g*W +: W]);
-                at_hi_reg[g] <= (c == win_hi[g*W +: W]);
-                if (rst || at_hi_reg[g]) in_window[g] <= 1'b0;
-                else if (at_lo_reg[g]) in_window[g] <= 1'b1;
+                if (rst || &hi_eq) in_window[g] <= 1'b0;
+                else if (&lo_eq) in_window[g] <= 1'b1;
             end
         end
     endgenerate
@@ -180,23 +192,35 @@ module laser_sequencer #(
     wire         rem_dec = (state_reg == S_ON) && (listening ? act_step_reg : !primed_reg);
     localparam integer NSEC = (RW / SEC > 0) ? RW / SEC : 1;
     wire [RW-1:0] rem_load_value = {1'b0, window_len};
+    // each section's "is zero", kept in a register updated with the section (exact, and the
+    // borrow into the section above is one LUT from registers)
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [NSEC-1:0] sec_zero;  // the top section's is not needed (yosys drops it)
+    /* verilator lint_on UNUSEDSIGNAL */
     genvar i;
     generate
         for (i = 0; i < NSEC; i = i + 1) begin : remaining
             localparam integer LO = i * SEC;
             localparam integer SW = (i == NSEC - 1) ? RW - LO : SEC;  // the top takes the rest
             reg [SW-1:0] sec_reg = {SW{1'b0}};
+            reg          zero_reg = 1'b1;
             wire         borrow_in;
             if (i == 0) begin : lowest
                 assign borrow_in = 1'b1;
             end else begin : upper
-                assign borrow_in = ~|remaining_reg[LO-1:0];
+                assign borrow_in = &sec_zero[i-1:0];
             end
             always @(posedge clk) begin
-                if (rem_load) sec_reg <= rem_load_value[LO +: SW];
-                else if (rem_dec && borrow_in) sec_reg <= sec_reg - 1'b1;
+                if (rem_load) begin
+                    sec_reg <= rem_load_value[LO +: SW];
+                    zero_reg <= (rem_load_value[LO +: SW] == {SW{1'b0}});
+                end else if (rem_dec && borrow_in) begin
+                    sec_reg <= sec_reg - 1'b1;
+                    zero_reg <= (sec_reg == {{(SW-1){1'b0}}, 1'b1});
+                end
             end
             assign remaining_reg[LO +: SW] = sec_reg;
+            assign sec_zero[i] = zero_reg;
         end
     endgenerate
 
@@ -206,6 +230,10 @@ module laser_sequencer #(
     reg [AI-1:0] open_pick = {AI{1'b0}};
     reg          miss_found = 1'b0;
     reg [AI-1:0] miss_pick = {AI{1'b0}};
+    // a motor whose window may be served: enabled, zeroed, not stalled (these change slowly;
+    // registered so the priority logic starts at registers)
+    reg [LASERS-1:0] usable_reg = {LASERS{1'b0}};
+    always @(posedge clk) usable_reg <= laser_mask & zeroed & ~stalled;
     integer l;
     always @(posedge clk) begin
         open_found <= 1'b0;
@@ -213,7 +241,7 @@ module laser_sequencer #(
         miss_found <= 1'b0;
         miss_pick <= {AI{1'b0}};
         for (l = LASERS - 1; l >= 0; l = l - 1) begin
-            if (laser_mask[l] && zeroed[l] && !stalled[l] && in_window[l] && !served_reg[l]) begin
+            if (usable_reg[l] && in_window[l] && !served_reg[l]) begin
                 open_found <= 1'b1;
                 open_pick <= l[AI-1:0];
             end

@@ -4,6 +4,9 @@
 // Frame encoder for the shared framing (protocol/framing.toml): END, SLIP-stuffed payload and
 // CRC-16/CCITT-FALSE (high byte first), END. The CRC is computed on the fly, one byte per clock,
 // so no frame is buffered here. Payload bytes come in with in_last on the final one.
+// For timing, both handshakes start at registers: in_ready is a state bit, and the output
+// register is refilled only once it is empty (out_ready is not looked at), so neither side's
+// ready reaches the other. A byte takes a few clocks, far less than the UART's byte time.
 module slip_tx (
     input  wire       clk,
     input  wire       rst,
@@ -24,77 +27,95 @@ module slip_tx (
     `include "ccpu_protocol.vh"
     /* verilator lint_on UNUSEDPARAM */
 
-    localparam [2:0] S_IDLE = 3'd0, S_DATA = 3'd1, S_ESC = 3'd2, S_CRC_HI = 3'd3,
-                     S_CRC_LO = 3'd4, S_END = 3'd5;
+    // TAKE: take a payload byte; CHECK: its stuffing flags settle; STUFF: put it (or ESC) out;
+    // ESC: the escape code; CRC_HI/CRC_LO: load a CRC byte into the byte register.
+    localparam [2:0] S_IDLE = 3'd0, S_TAKE = 3'd1, S_CHECK = 3'd2, S_STUFF = 3'd3, S_ESC = 3'd4,
+                     S_CRC_HI = 3'd5, S_CRC_LO = 3'd6, S_END = 3'd7;
 
-    reg [2:0]  state_reg = S_IDLE;
-    reg [2:0]  after_esc_reg = S_DATA;  // where to go once the escaped byte is out
-    reg [7:0]  esc_code_reg = 8'd0;
+    reg [2:0]  state_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
+    // what byte_reg holds, so the state after it is a constant (and yosys can recode the FSM)
+    localparam [1:0] K_DATA = 2'd0, K_LAST = 2'd1, K_CRC_HI = 2'd2, K_CRC_LO = 2'd3;
+    reg [1:0]  kind_reg = K_DATA;
+    reg [7:0]  byte_reg = 8'd0;          // the byte to send, before stuffing
+    reg        special_reg = 1'b0;       // byte_reg is END or ESC (a clock behind byte_reg)
+    reg        is_end_reg = 1'b0;        // byte_reg is END (a clock behind byte_reg)
     reg [15:0] crc_reg = FRAME_CRC_INIT;
     reg [7:0]  out_data_reg = 8'd0;
     reg        out_valid_reg = 1'b0;
 
-    wire out_free = !out_valid_reg || out_ready;
+    wire out_free = !out_valid_reg;
 
-    assign in_ready = (state_reg == S_DATA) && out_free;
+    assign in_ready = (state_reg == S_TAKE);
     assign out_data = out_data_reg;
     assign out_valid = out_valid_reg;
 
     `include "frame_crc.vh"
 
-    wire [15:0] crc_next = crc_byte(crc_reg, in_data);
+    always @(posedge clk) begin
+        special_reg <= (byte_reg == SLIP_END) || (byte_reg == SLIP_ESC);
+        is_end_reg <= (byte_reg == SLIP_END);
+    end
 
-    // Put `byte` on the output, stuffed, and continue in `next` once it is out.
-    task emit(input [7:0] byte_in, input [2:0] next);
+    // once byte_reg is out: the next payload byte, the CRC's bytes, then the closing END
+    task next_after_byte;
         begin
-            out_valid_reg <= 1'b1;
-            if (byte_in == SLIP_END || byte_in == SLIP_ESC) begin
-                out_data_reg <= SLIP_ESC;
-                esc_code_reg <= (byte_in == SLIP_END) ? SLIP_ESC_END : SLIP_ESC_ESC;
-                after_esc_reg <= next;
-                state_reg <= S_ESC;
-            end else begin
-                out_data_reg <= byte_in;
-                state_reg <= next;
-            end
+            case (kind_reg)
+                K_DATA: state_reg <= S_TAKE;
+                K_LAST: state_reg <= S_CRC_HI;
+                K_CRC_HI: state_reg <= S_CRC_LO;
+                default: state_reg <= S_END;
+            endcase
         end
     endtask
 
     // the reset comes last and touches only the control registers, so it stays off the data
     // registers' enables
     always @(posedge clk) begin
-        if (out_free) begin
-            out_valid_reg <= 1'b0;
-            case (state_reg)
-                S_IDLE: if (in_valid) begin
-                    out_data_reg <= SLIP_END;
-                    out_valid_reg <= 1'b1;
-                    crc_reg <= FRAME_CRC_INIT;
-                    state_reg <= S_DATA;
-                end
-                S_DATA: if (in_valid) begin
-                    crc_reg <= crc_next;
-                    emit(in_data, in_last ? S_CRC_HI : S_DATA);
-                end
-                S_ESC: begin
-                    out_data_reg <= esc_code_reg;
-                    out_valid_reg <= 1'b1;
-                    state_reg <= after_esc_reg;
-                end
-                S_CRC_HI: emit(crc_reg[15:8], S_CRC_LO);
-                S_CRC_LO: emit(crc_reg[7:0], S_END);
-                S_END: begin
-                    out_data_reg <= SLIP_END;
-                    out_valid_reg <= 1'b1;
-                    state_reg <= S_IDLE;
-                end
-                default: state_reg <= S_IDLE;
-            endcase
-        end
+        if (out_valid_reg && out_ready) out_valid_reg <= 1'b0;
+        case (state_reg)
+            S_IDLE: if (in_valid && out_free) begin
+                out_data_reg <= SLIP_END;
+                out_valid_reg <= 1'b1;
+                crc_reg <= FRAME_CRC_INIT;
+                state_reg <= S_TAKE;
+            end
+            S_TAKE: if (in_valid) begin
+                byte_reg <= in_data;
+                crc_reg <= crc_byte(crc_reg, in_data);
+                kind_reg <= in_last ? K_LAST : K_DATA;
+                state_reg <= S_CHECK;
+            end
+            S_CHECK: state_reg <= S_STUFF;
+            S_STUFF: if (out_free) begin
+                out_valid_reg <= 1'b1;
+                out_data_reg <= special_reg ? SLIP_ESC : byte_reg;
+                if (special_reg) state_reg <= S_ESC;
+                else next_after_byte;
+            end
+            S_ESC: if (out_free) begin
+                out_valid_reg <= 1'b1;
+                out_data_reg <= is_end_reg ? SLIP_ESC_END : SLIP_ESC_ESC;
+                next_after_byte;
+            end
+            S_CRC_HI: begin
+                byte_reg <= crc_reg[15:8];
+                kind_reg <= K_CRC_HI;
+                state_reg <= S_CHECK;
+            end
+            S_CRC_LO: begin
+                byte_reg <= crc_reg[7:0];
+                kind_reg <= K_CRC_LO;
+                state_reg <= S_CHECK;
+            end
+            default: if (out_free) begin  // S_END
+                out_data_reg <= SLIP_END;
+                out_valid_reg <= 1'b1;
+                state_reg <= S_IDLE;
+            end
+        endcase
         if (rst) begin
             state_reg <= S_IDLE;
             out_valid_reg <= 1'b0;
-            crc_reg <= FRAME_CRC_INIT;
         end
     end
 
