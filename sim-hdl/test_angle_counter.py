@@ -15,7 +15,8 @@ class TB:
         for name in ("step", "beam_rise", "tick_us"):
             getattr(dut, name).value = 0
         dut.up.value = 1
-        dut.timeout_us.value = 50
+        self.timeout = min(50, (1 << int(dut.AGE_W.value)) - 1)
+        dut.timeout_us.value = self.timeout
 
     async def pulse(self, name: str, **also):
         await FallingEdge(self.dut.clk)
@@ -75,7 +76,7 @@ async def no_beam_break_within_the_timeout_is_a_stall(dut):
     tb = TB(dut)
     await reset(dut)
     await tb.pulse("beam_rise")
-    for _ in range(49):
+    for _ in range(tb.timeout - 1):
         await tb.pulse("tick_us")
     assert int(dut.stalled.value) == 0
     await tb.pulse("tick_us")
@@ -88,13 +89,37 @@ async def no_beam_break_within_the_timeout_is_a_stall(dut):
     assert int(dut.stalled.value) == 0
 
 
+def short_age() -> bool:
+    """In the simulator: AGE_W is small enough to count the age to its maximum."""
+    top = getattr(cocotb, "top", None)  # None when pytest imports this module
+    return top is not None and int(top.AGE_W.value) <= 8
+
+
+@cocotb.skipif(not short_age(), reason="2^AGE_W ticks to saturate: only with a short age")
+@cocotb.test()
+async def the_age_saturates_instead_of_wrapping(dut):
+    tb = TB(dut)
+    full = (1 << int(dut.AGE_W.value)) - 1
+    dut.timeout_us.value = full  # stalled only once the age has reached its maximum
+    await reset(dut)
+    await tb.pulse("beam_rise")
+    for _ in range(full - 1):
+        await tb.pulse("tick_us")
+    await ClockCycles(dut.clk, 3)
+    assert int(dut.stalled.value) == 0  # the age is one below the timeout
+    for _ in range(full + 3):  # at the maximum; a wrapping age would drop below it again
+        await tb.pulse("tick_us")
+        await ClockCycles(dut.clk, 3)
+        assert int(dut.stalled.value) == 1
+
+
 @pytest.mark.hdl
-@pytest.mark.parametrize("width", [32, 16])
-def test_angle_counter(width):
+@pytest.mark.parametrize("width,age_w", [(32, 24), (16, 24), (16, 4)])
+def test_angle_counter(width, age_w):
     run_bench(
         "tb_angle_counter",
         ["angle_counter.v"],
         "test_angle_counter",
-        {"COUNTER_WIDTH": width},
+        {"COUNTER_WIDTH": width, "AGE_W": age_w},
         seed=9,
     )

@@ -34,6 +34,7 @@ module angle_counter #(
     reg                     rev_valid_reg = 1'b0;
     reg [AGE_W-1:0]         age_reg = {AGE_W{1'b0}};
     reg                     stalled_reg = 1'b0;
+    reg                     age_full_reg = 1'b0;  // age_reg is all ones
 
     wire [COUNTER_WIDTH-1:0] delta = step ? (up ? {{COUNTER_WIDTH-1{1'b0}}, 1'b1}
                                                 : {COUNTER_WIDTH{1'b1}})
@@ -108,8 +109,15 @@ module angle_counter #(
             zeroed_reg <= 1'b1;
             age_reg <= {AGE_W{1'b0}};
         end else begin
-            if (tick_us && age_reg != {AGE_W{1'b1}}) age_reg <= age_reg + 1'b1;
+            if (tick_us && !age_full_reg) age_reg <= age_reg + 1'b1;
         end
+    end
+
+    // age_reg is at its maximum: kept with each tick (the comparison is off the counter's
+    // enable) and cleared with the age
+    always @(posedge clk) begin
+        if (rst || beam_rise) age_full_reg <= 1'b0;
+        else if (tick_us && !age_full_reg) age_full_reg <= (age_reg == {{(AGE_W-1){1'b1}}, 1'b0});
     end
 
 endmodule

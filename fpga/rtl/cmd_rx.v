@@ -74,25 +74,33 @@ module cmd_rx #(
     wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
 
     // each received byte is classified into registers first (bytes are a UART byte time apart,
-    // so esc_reg has settled by the next one): the buffer's enables start at registers
+    // so esc_reg has settled by the next one), and its buffer slot is chosen a clock later from
+    // those registers and n_reg: the buffer's enables start at registers
     reg       in_valid_q = 1'b0;
     reg [7:0] in_byte_q = 8'd0;
+    reg       in_data_q = 1'b0;       // a payload byte: not END, ESC or a bad escape
     reg       in_end_q = 1'b0;        // END outside an escape: the frame is complete
     reg       in_esc_q = 1'b0;        // ESC outside an escape
     reg       in_bad_q = 1'b0;        // an escape not followed by ESC_END or ESC_ESC
     reg       in_bad_end_q = 1'b0;    // ESC then END
-    reg [MAX_BYTES-1:0] in_store_q = {MAX_BYTES{1'b0}};  // one-hot: the buffer byte it goes to
     wire      in_data = !(is_end && !esc_reg) && !(is_esc && !esc_reg);
     always @(posedge clk) begin
-        in_store_q <= {MAX_BYTES{1'b0}};
-        if (rx_valid && in_data && !bad_escape && n_reg != MAX_BYTES[4:0])
-            in_store_q[n_reg[3:0]] <= 1'b1;
         in_valid_q <= rx_valid;
         in_byte_q <= byte_in;
+        in_data_q <= rx_valid && in_data && !bad_escape;
         in_end_q <= is_end && !esc_reg;
         in_esc_q <= is_esc && !esc_reg;
         in_bad_q <= bad_escape;
         in_bad_end_q <= bad_escape && is_end;
+    end
+
+    // n_reg is at most MAX_BYTES (16): its bit 4 says the buffer is full
+    reg [MAX_BYTES-1:0] store_q = {MAX_BYTES{1'b0}};  // one-hot: the buffer byte it goes to
+    reg [7:0]           store_byte_q = 8'd0;
+    always @(posedge clk) begin
+        store_q <= {MAX_BYTES{1'b0}};
+        if (in_data_q && !n_reg[4]) store_q[n_reg[3:0]] <= 1'b1;
+        store_byte_q <= in_byte_q;
     end
 
     // decoded fields of the frame in the buffer
@@ -156,7 +164,7 @@ module cmd_rx #(
     integer k;
     always @(posedge clk) begin
         for (k = 0; k < MAX_BYTES; k = k + 1) begin
-            if (in_store_q[k]) buf_mem[k] <= in_byte_q;
+            if (store_q[k]) buf_mem[k] <= store_byte_q;
         end
     end
 
@@ -204,7 +212,7 @@ module cmd_rx #(
                 esc_reg <= 1'b1;
             end else begin
                 esc_reg <= 1'b0;
-                if (in_bad_q || n_reg == MAX_BYTES[4:0]) begin
+                if (in_bad_q || n_reg[4]) begin
                     bad_reg <= 1'b1;
                 end else begin
                     n_reg <= n_reg + 5'd1;

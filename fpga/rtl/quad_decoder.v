@@ -21,7 +21,10 @@ module quad_decoder #(
     reg a_reg = 1'b0;
     reg b_reg = 1'b0;
     reg step_reg = 1'b0;
-    reg up_reg = 1'b0;
+    // The direction is kept inverted: the angle counter's adders add ~up to every bit above the
+    // lowest, and so take this register itself. It starts at 0 (up), as iCE40 flip-flops do (an
+    // initial 1 is made with inverters); up means nothing before the first step anyway.
+    reg dn_reg = 1'b0;
     reg illegal_reg = 1'b0;
 
     wire a_changed = a ^ a_reg;
@@ -30,14 +33,14 @@ module quad_decoder #(
     wire xor_rise = (a ^ b) & ~(a_reg ^ b_reg);
 
     assign step = step_reg;
-    assign up = up_reg;
+    assign up = ~dn_reg;
     assign illegal = illegal_reg;
 
     always @(posedge clk) begin
         a_reg <= a;
         b_reg <= b;
         step_reg <= ~rst & (X2_XOR != 0 ? xor_rise & single : single);
-        up_reg <= a ^ b_reg;
+        dn_reg <= ~(a ^ b_reg);
         illegal_reg <= a_changed & b_changed & ~rst;
     end
 
