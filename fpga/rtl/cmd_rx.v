@@ -38,7 +38,10 @@ module cmd_rx #(
     localparam integer W = COUNTER_WIDTH;
 
     reg [7:0]  buf_mem [0:MAX_BYTES-1];
-    reg [4:0]  n_reg = 5'd0;          // payload + crc bytes so far
+    // payload + crc bytes so far, one-hot (bit n: n bytes), so that the buffer's write enables
+    // and the length checks are single bits
+    localparam [MAX_BYTES:0] N_NONE = {{MAX_BYTES{1'b0}}, 1'b1};
+    reg [MAX_BYTES:0] n_reg = N_NONE;
     reg        esc_reg = 1'b0;
     reg        bad_reg = 1'b0;        // overflow or bad stuffing in this frame
     reg [15:0] crc_reg = FRAME_CRC_INIT;
@@ -74,8 +77,7 @@ module cmd_rx #(
     wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
 
     // each received byte is classified into registers first (bytes are a UART byte time apart,
-    // so esc_reg has settled by the next one), and its buffer slot is chosen a clock later from
-    // those registers and n_reg: the buffer's enables start at registers
+    // so esc_reg has settled by the next one): the buffer's enables start at registers
     reg       in_valid_q = 1'b0;
     reg [7:0] in_byte_q = 8'd0;
     reg       in_data_q = 1'b0;       // a payload byte: not END, ESC or a bad escape
@@ -92,15 +94,6 @@ module cmd_rx #(
         in_esc_q <= is_esc && !esc_reg;
         in_bad_q <= bad_escape;
         in_bad_end_q <= bad_escape && is_end;
-    end
-
-    // n_reg is at most MAX_BYTES (16): its bit 4 says the buffer is full
-    reg [MAX_BYTES-1:0] store_q = {MAX_BYTES{1'b0}};  // one-hot: the buffer byte it goes to
-    reg [7:0]           store_byte_q = 8'd0;
-    always @(posedge clk) begin
-        store_q <= {MAX_BYTES{1'b0}};
-        if (in_data_q && !n_reg[4]) store_q[n_reg[3:0]] <= 1'b1;
-        store_byte_q <= in_byte_q;
     end
 
     // decoded fields of the frame in the buffer
@@ -130,10 +123,10 @@ module cmd_rx #(
     integer l;
     always @(posedge clk) begin
         crc_zero_reg <= (crc_reg == 16'h0000);
-        type_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
-        type_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE;
-        type_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW;
-        type_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
+        type_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg[N_STATUS];
+        type_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg[N_MODE];
+        type_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg[N_WINDOW];
+        type_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg[N_CONFIG];
         mode_in_range_reg <= (b0 <= CCPU_MODE_TRACKING);
         for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (b0 == l[7:0]);
         timeout_over_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
@@ -148,7 +141,7 @@ module cmd_rx #(
     reg              is_config_reg = 1'b0;
     reg [LASERS-1:0] is_window_reg = {LASERS{1'b0}};  // per laser
 
-    // every command is at least type, seq and crc, so a command length implies n_reg >= 4
+    // every command is at least type, seq and crc, so a command length implies 4 bytes or more
     wire good = decide_reg && !bad_reg && crc_zero_reg;
     always @(posedge clk) begin
         apply_reg <= decide_reg;
@@ -164,7 +157,7 @@ module cmd_rx #(
     integer k;
     always @(posedge clk) begin
         for (k = 0; k < MAX_BYTES; k = k + 1) begin
-            if (store_q[k]) buf_mem[k] <= store_byte_q;
+            if (in_data_q && n_reg[k]) buf_mem[k] <= in_byte_q;
         end
     end
 
@@ -199,29 +192,29 @@ module cmd_rx #(
             end else begin
                 err_reg <= 1'b1;
             end
-            n_reg <= 5'd0;
+            n_reg <= N_NONE;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
         end else if (in_valid_q) begin
             if (in_end_q) begin
                 // the frame is complete; an empty frame is idle line
-                if (n_reg != 0 || bad_reg) begin
+                if (!n_reg[0] || bad_reg) begin
                     decide_reg <= 1'b1;
                 end
             end else if (in_esc_q) begin
                 esc_reg <= 1'b1;
             end else begin
                 esc_reg <= 1'b0;
-                if (in_bad_q || n_reg[4]) begin
+                if (in_bad_q || n_reg[MAX_BYTES]) begin
                     bad_reg <= 1'b1;
                 end else begin
-                    n_reg <= n_reg + 5'd1;
+                    n_reg <= {n_reg[MAX_BYTES-1:0], 1'b0};
                     crc_reg <= crc_byte(crc_reg, in_byte_q);
                 end
                 if (in_bad_end_q) begin
                     // ESC then END: refuse the frame and start afresh
                     err_reg <= 1'b1;
-                    n_reg <= 5'd0;
+                    n_reg <= N_NONE;
                     bad_reg <= 1'b0;
                     crc_reg <= FRAME_CRC_INIT;
                 end
@@ -229,7 +222,7 @@ module cmd_rx #(
         end
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
-            n_reg <= 5'd0;
+            n_reg <= N_NONE;
             esc_reg <= 1'b0;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
