@@ -72,7 +72,11 @@ module angle_counter #(
             end else begin : upper
                 // whether the bits below are all ones / all zeros, kept in registers from the
                 // step being counted (so the decision is one LUT from registers)
+                // (after a step up the bits below are all ones if they were 1..10, and all zeros if
+                // they were all ones; after a step down, all ones from 0..00 and all zeros from
+                // 0..01: bits 1 and up decide alike, bit 0 tells which, and no LUT sees them all)
                 wire [LO-1:0] below = count_now[LO-1:0];
+                wire          upper_match = up ? &below[LO-1:1] : ~|below[LO-1:1];
                 reg           ones_reg = 1'b0;
                 reg           zeros_reg = 1'b1;
                 always @(posedge clk) begin
@@ -80,8 +84,8 @@ module angle_counter #(
                         ones_reg <= step && !up && !rst;  // the count restarts at delta
                         zeros_reg <= !step || rst;
                     end else if (step) begin
-                        ones_reg <= up ? (below == {{(LO-1){1'b1}}, 1'b0}) : (below == {LO{1'b0}});
-                        zeros_reg <= up ? (below == {LO{1'b1}}) : (below == {{(LO-1){1'b0}}, 1'b1});
+                        ones_reg <= upper_match && !below[0];
+                        zeros_reg <= upper_match && below[0];
                     end
                 end
                 assign carry_in = up ? ones_reg : zeros_reg;

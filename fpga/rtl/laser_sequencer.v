@@ -111,9 +111,9 @@ module laser_sequencer #(
     reg         act_step_reg = 1'b0;
     reg         act_illegal_reg = 1'b0;
     reg         act_stalled_reg = 1'b0;
-    reg         act_zeroed_reg = 1'b0;
     reg         act_rev_valid_reg = 1'b0;
     reg         act_masked_reg = 1'b0;      // not enabled in laser_mask
+    reg         act_go_reg = 1'b0;          // enabled, not stalled, zeroed: S_PICK switches on
     reg         act_in_window_reg = 1'b0;
     reg [LASERS-1:0] in_window = {LASERS{1'b0}};
     always @(posedge clk) begin
@@ -122,10 +122,17 @@ module laser_sequencer #(
         act_step_reg <= steps[active_reg];
         act_illegal_reg <= illegal[active_reg];
         act_stalled_reg <= stalled[active_reg];
-        act_zeroed_reg <= zeroed[active_reg];
         act_rev_valid_reg <= rev_valid[active_reg];
         act_masked_reg <= !laser_mask[active_reg];
+        act_go_reg <= laser_mask[active_reg] && !stalled[active_reg] && zeroed[active_reg];
         act_in_window_reg <= in_window[active_reg];
+    end
+
+    // the switch-on wait counts down in S_ON and is reloaded in every other state, so it is full
+    // when S_ON begins and its enable is a single LUT
+    always @(posedge clk) begin
+        if (state_reg != S_ON) guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
+        else if (!listening) guard_reg <= guard_reg - 1'b1;
     end
 
     assign capture_clear = clear_reg;
@@ -302,7 +309,11 @@ module laser_sequencer #(
                 flags_reg <= 8'd0;
                 start_count_reg <= act_count_reg;
                 primed_reg <= 1'b0;
-                if (!mode_acq_reg) begin
+                // the switch-on first: its condition is one registered flag (act_go_reg)
+                if (mode_acq_reg && act_go_reg) begin
+                    clear_reg <= 1'b1;
+                    state_reg <= S_ON;
+                end else if (!mode_acq_reg) begin
                     state_reg <= S_IDLE;
                 end else if (act_masked_reg) begin
                     state_reg <= S_NEXT;
@@ -310,10 +321,6 @@ module laser_sequencer #(
                     flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     clear_reg <= 1'b1;
                     state_reg <= S_OFF;
-                end else if (act_zeroed_reg) begin
-                    clear_reg <= 1'b1;
-                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
-                    state_reg <= S_ON;
                 end
                 // else: the motor has not passed its beam-break yet; it will, or it stalls
             end
@@ -341,12 +348,10 @@ module laser_sequencer #(
                     flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
                     state_reg <= S_OFF;
                 end else begin
-                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
                     state_reg <= S_ON;
                 end
             end
             S_ON: begin
-                if (!listening) guard_reg <= guard_reg - 1'b1;
                 primed_reg <= 1'b1;
                 if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                 drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
