@@ -38,7 +38,10 @@ module cmd_rx #(
     localparam integer W = COUNTER_WIDTH;
 
     reg [7:0]  buf_mem [0:MAX_BYTES-1];
-    reg [4:0]  n_reg = 5'd0;          // payload + crc bytes so far
+    // payload + crc bytes so far, one-hot (bit n: n bytes), so that the buffer's write enables
+    // and the length checks are single bits
+    localparam [MAX_BYTES:0] N_NONE = {{MAX_BYTES{1'b0}}, 1'b1};
+    reg [MAX_BYTES:0] n_reg = N_NONE;
     reg        esc_reg = 1'b0;
     reg        bad_reg = 1'b0;        // overflow or bad stuffing in this frame
     reg [15:0] crc_reg = FRAME_CRC_INIT;
@@ -77,18 +80,16 @@ module cmd_rx #(
     // so esc_reg has settled by the next one): the buffer's enables start at registers
     reg       in_valid_q = 1'b0;
     reg [7:0] in_byte_q = 8'd0;
+    reg       in_data_q = 1'b0;       // a payload byte: not END, ESC or a bad escape
     reg       in_end_q = 1'b0;        // END outside an escape: the frame is complete
     reg       in_esc_q = 1'b0;        // ESC outside an escape
     reg       in_bad_q = 1'b0;        // an escape not followed by ESC_END or ESC_ESC
     reg       in_bad_end_q = 1'b0;    // ESC then END
-    reg [MAX_BYTES-1:0] in_store_q = {MAX_BYTES{1'b0}};  // one-hot: the buffer byte it goes to
     wire      in_data = !(is_end && !esc_reg) && !(is_esc && !esc_reg);
     always @(posedge clk) begin
-        in_store_q <= {MAX_BYTES{1'b0}};
-        if (rx_valid && in_data && !bad_escape && n_reg != MAX_BYTES[4:0])
-            in_store_q[n_reg[3:0]] <= 1'b1;
         in_valid_q <= rx_valid;
         in_byte_q <= byte_in;
+        in_data_q <= rx_valid && in_data && !bad_escape;
         in_end_q <= is_end && !esc_reg;
         in_esc_q <= is_esc && !esc_reg;
         in_bad_q <= bad_escape;
@@ -108,47 +109,64 @@ module cmd_rx #(
     wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
     wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
 
-    // A frame is decided in two registered steps after its END is classified (the next byte is
-    // at least a UART byte time away): first what it is, then applying it.
-    reg decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
-    reg apply_reg = 1'b0;      // classified: apply or refuse
-    reg is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that command
-    reg is_mode_reg = 1'b0;
-    reg is_window_reg = 1'b0;
-    reg is_config_reg = 1'b0;
-
-    wire good = !bad_reg && n_reg >= 5'd4 && crc_reg == 16'h0000;
+    // What the frame in the buffer would be, registered from the buffer, the count and the CRC
+    // on every clock: they settle a clock after each byte, long before the frame's END is
+    // classified (the next byte is at least a UART byte time away).
+    reg              crc_zero_reg = 1'b0;
+    reg              type_status_reg = 1'b0;  // each: type and length of that command
+    reg              type_mode_reg = 1'b0;
+    reg              type_window_reg = 1'b0;
+    reg              type_config_reg = 1'b0;
+    reg              mode_in_range_reg = 1'b0;
+    reg [LASERS-1:0] win_laser_reg = {LASERS{1'b0}};  // one-hot: the window's laser
+    reg              timeout_over_reg = 1'b0;         // beyond the age counter: saturate
+    integer l;
     always @(posedge clk) begin
-        apply_reg <= decide_reg;
-        if (decide_reg) begin
-            is_status_reg <= good && f_type == CCPU_CMD_STATUS_TYPE && n_reg == N_STATUS;
-            is_mode_reg <= good && f_type == CCPU_CMD_SET_MODE_TYPE && n_reg == N_MODE
-                           && b0 <= CCPU_MODE_TRACKING;
-            is_window_reg <= good && f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg == N_WINDOW
-                             && {24'd0, b0} < LASERS;
-            is_config_reg <= good && f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg == N_CONFIG;
-        end
+        crc_zero_reg <= (crc_reg == 16'h0000);
+        type_status_reg <= f_type == CCPU_CMD_STATUS_TYPE && n_reg[N_STATUS];
+        type_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg[N_MODE];
+        type_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg[N_WINDOW];
+        type_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg[N_CONFIG];
+        mode_in_range_reg <= (b0 <= CCPU_MODE_TRACKING);
+        for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (b0 == l[7:0]);
+        timeout_over_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
     end
 
-    wire accepted = is_status_reg || is_mode_reg || is_window_reg || is_config_reg;
+    // A frame is decided in two registered steps after its END is classified: first what it
+    // is (each verdict a strobe that is also its registers' enable), then applying it.
+    reg              decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
+    reg              apply_reg = 1'b0;      // classified: apply or refuse
+    reg              is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that
+    reg              is_mode_reg = 1'b0;    // command, in its apply clock
+    reg              is_config_reg = 1'b0;
+    reg [LASERS-1:0] is_window_reg = {LASERS{1'b0}};  // per laser
+
+    // every command is at least type, seq and crc, so a command length implies 4 bytes or more
+    wire good = decide_reg && !bad_reg && crc_zero_reg;
+    always @(posedge clk) begin
+        apply_reg <= decide_reg;
+        is_status_reg <= good && type_status_reg;
+        is_mode_reg <= good && type_mode_reg && mode_in_range_reg;
+        is_config_reg <= good && type_config_reg;
+        is_window_reg <= (good && type_window_reg) ? win_laser_reg : {LASERS{1'b0}};
+    end
+
+    wire accepted = is_status_reg || is_mode_reg || (is_window_reg != 0) || is_config_reg;
 
     // the buffer, written through the one-hot index classified with the byte
     integer k;
     always @(posedge clk) begin
         for (k = 0; k < MAX_BYTES; k = k + 1) begin
-            if (in_store_q[k]) buf_mem[k] <= in_byte_q;
+            if (in_data_q && n_reg[k]) buf_mem[k] <= in_byte_q;
         end
     end
 
     // the windows: not reset, so the reset's fan-out stays off their enables
-    integer l;
     always @(posedge clk) begin
-        if (apply_reg && is_window_reg) begin
-            for (l = 0; l < LASERS; l = l + 1) begin
-                if (b0 == l[7:0]) begin
-                    lo_reg[l*W +: W] <= b1_4[W-1:0];
-                    hi_reg[l*W +: W] <= b5_8[W-1:0];
-                end
+        for (l = 0; l < LASERS; l = l + 1) begin
+            if (is_window_reg[l]) begin
+                lo_reg[l*W +: W] <= b1_4[W-1:0];
+                hi_reg[l*W +: W] <= b5_8[W-1:0];
             end
         end
     end
@@ -158,16 +176,15 @@ module cmd_rx #(
         ok_reg <= 1'b0;
         err_reg <= 1'b0;
         decide_reg <= 1'b0;
+        // each register's enable is its own command's verdict (a strobe in the apply clock)
+        if (is_mode_reg) mode_reg <= b0;
+        if (is_config_reg) begin
+            mask_reg <= b0[LASERS-1:0];
+            glitch_reg <= b1;
+            timeout_reg <= timeout_over_reg ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+        end
         if (apply_reg) begin
             // the frame decided last clock: apply it or refuse it, then start afresh
-            // each register's enable is its own command's flag (which implies accepted)
-            if (is_mode_reg) mode_reg <= b0;
-            if (is_config_reg) begin
-                mask_reg <= b0[LASERS-1:0];
-                glitch_reg <= b1;
-                timeout_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}})
-                               ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
-            end
             if (accepted) begin
                 ok_reg <= 1'b1;
                 seq_reg <= f_seq;
@@ -175,29 +192,29 @@ module cmd_rx #(
             end else begin
                 err_reg <= 1'b1;
             end
-            n_reg <= 5'd0;
+            n_reg <= N_NONE;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
         end else if (in_valid_q) begin
             if (in_end_q) begin
                 // the frame is complete; an empty frame is idle line
-                if (n_reg != 0 || bad_reg) begin
+                if (!n_reg[0] || bad_reg) begin
                     decide_reg <= 1'b1;
                 end
             end else if (in_esc_q) begin
                 esc_reg <= 1'b1;
             end else begin
                 esc_reg <= 1'b0;
-                if (in_bad_q || n_reg == MAX_BYTES[4:0]) begin
+                if (in_bad_q || n_reg[MAX_BYTES]) begin
                     bad_reg <= 1'b1;
                 end else begin
-                    n_reg <= n_reg + 5'd1;
+                    n_reg <= {n_reg[MAX_BYTES-1:0], 1'b0};
                     crc_reg <= crc_byte(crc_reg, in_byte_q);
                 end
                 if (in_bad_end_q) begin
                     // ESC then END: refuse the frame and start afresh
                     err_reg <= 1'b1;
-                    n_reg <= 5'd0;
+                    n_reg <= N_NONE;
                     bad_reg <= 1'b0;
                     crc_reg <= FRAME_CRC_INIT;
                 end
@@ -205,7 +222,7 @@ module cmd_rx #(
         end
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
-            n_reg <= 5'd0;
+            n_reg <= N_NONE;
             esc_reg <= 1'b0;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;

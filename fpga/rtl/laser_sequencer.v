@@ -111,9 +111,9 @@ module laser_sequencer #(
     reg         act_step_reg = 1'b0;
     reg         act_illegal_reg = 1'b0;
     reg         act_stalled_reg = 1'b0;
-    reg         act_zeroed_reg = 1'b0;
     reg         act_rev_valid_reg = 1'b0;
     reg         act_masked_reg = 1'b0;      // not enabled in laser_mask
+    reg         act_go_reg = 1'b0;          // enabled, not stalled, zeroed: S_PICK switches on
     reg         act_in_window_reg = 1'b0;
     reg [LASERS-1:0] in_window = {LASERS{1'b0}};
     always @(posedge clk) begin
@@ -122,10 +122,17 @@ module laser_sequencer #(
         act_step_reg <= steps[active_reg];
         act_illegal_reg <= illegal[active_reg];
         act_stalled_reg <= stalled[active_reg];
-        act_zeroed_reg <= zeroed[active_reg];
         act_rev_valid_reg <= rev_valid[active_reg];
         act_masked_reg <= !laser_mask[active_reg];
+        act_go_reg <= laser_mask[active_reg] && !stalled[active_reg] && zeroed[active_reg];
         act_in_window_reg <= in_window[active_reg];
+    end
+
+    // the switch-on wait counts down in S_ON and is reloaded in every other state, so it is full
+    // when S_ON begins and its enable is a single LUT
+    always @(posedge clk) begin
+        if (state_reg != S_ON) guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
+        else if (!listening) guard_reg <= guard_reg - 1'b1;
     end
 
     assign capture_clear = clear_reg;
@@ -152,19 +159,31 @@ module laser_sequencer #(
 
     // tracking windows: [lo, hi), or wrapping past zero when lo > hi. Counts move one step at a
     // time, so a motor is inside its window from the clock its count equals lo until it
-    // equals hi: two equality tests instead of two magnitude comparisons per laser, registered
-    // (the window follows the count two clocks behind).
-    reg [LASERS-1:0] at_lo_reg = {LASERS{1'b0}};
-    reg [LASERS-1:0] at_hi_reg = {LASERS{1'b0}};
+    // equals hi: two equality tests instead of two magnitude comparisons per laser, each
+    // registered in bytes (two LUT levels from the counter) and the bytes ANDed where the
+    // window flag is kept (the window follows the count two clocks behind).
+    localparam integer NQ = (W + 7) / 8;
     genvar g;
+    genvar q;
     generate
         for (g = 0; g < LASERS; g = g + 1) begin : window
-            wire [W-1:0] c = counts[g*W +: W];
+            wire [NQ-1:0] lo_eq;
+            wire [NQ-1:0] hi_eq;
+            for (q = 0; q < NQ; q = q + 1) begin : part
+                localparam integer LO = g * W + 8 * q;
+                localparam integer QW = (W - 8 * q < 8) ? W - 8 * q : 8;
+                reg lo_eq_reg = 1'b0;
+                reg hi_eq_reg = 1'b0;
+                always @(posedge clk) begin
+                    lo_eq_reg <= (counts[LO +: QW] == win_lo[LO +: QW]);
+                    hi_eq_reg <= (counts[LO +: QW] == win_hi[LO +: QW]);
+                end
+                assign lo_eq[q] = lo_eq_reg;
+                assign hi_eq[q] = hi_eq_reg;
+            end
             always @(posedge clk) begin
-                at_lo_reg[g] <= (c == win_lo[g*W +: W]);
-                at_hi_reg[g] <= (c == win_hi[g*W +: W]);
-                if (rst || at_hi_reg[g]) in_window[g] <= 1'b0;
-                else if (at_lo_reg[g]) in_window[g] <= 1'b1;
+                if (rst || &hi_eq) in_window[g] <= 1'b0;
+                else if (&lo_eq) in_window[g] <= 1'b1;
             end
         end
     endgenerate
@@ -180,23 +199,35 @@ module laser_sequencer #(
     wire         rem_dec = (state_reg == S_ON) && (listening ? act_step_reg : !primed_reg);
     localparam integer NSEC = (RW / SEC > 0) ? RW / SEC : 1;
     wire [RW-1:0] rem_load_value = {1'b0, window_len};
+    // each section's "is zero", kept in a register updated with the section (exact, and the
+    // borrow into the section above is one LUT from registers)
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [NSEC-1:0] sec_zero;  // the top section's is not needed (yosys drops it)
+    /* verilator lint_on UNUSEDSIGNAL */
     genvar i;
     generate
         for (i = 0; i < NSEC; i = i + 1) begin : remaining
             localparam integer LO = i * SEC;
             localparam integer SW = (i == NSEC - 1) ? RW - LO : SEC;  // the top takes the rest
             reg [SW-1:0] sec_reg = {SW{1'b0}};
+            reg          zero_reg = 1'b1;
             wire         borrow_in;
             if (i == 0) begin : lowest
                 assign borrow_in = 1'b1;
             end else begin : upper
-                assign borrow_in = ~|remaining_reg[LO-1:0];
+                assign borrow_in = &sec_zero[i-1:0];
             end
             always @(posedge clk) begin
-                if (rem_load) sec_reg <= rem_load_value[LO +: SW];
-                else if (rem_dec && borrow_in) sec_reg <= sec_reg - 1'b1;
+                if (rem_load) begin
+                    sec_reg <= rem_load_value[LO +: SW];
+                    zero_reg <= (rem_load_value[LO +: SW] == {SW{1'b0}});
+                end else if (rem_dec && borrow_in) begin
+                    sec_reg <= sec_reg - 1'b1;
+                    zero_reg <= (sec_reg == {{(SW-1){1'b0}}, 1'b1});
+                end
             end
             assign remaining_reg[LO +: SW] = sec_reg;
+            assign sec_zero[i] = zero_reg;
         end
     endgenerate
 
@@ -206,6 +237,10 @@ module laser_sequencer #(
     reg [AI-1:0] open_pick = {AI{1'b0}};
     reg          miss_found = 1'b0;
     reg [AI-1:0] miss_pick = {AI{1'b0}};
+    // a motor whose window may be served: enabled, zeroed, not stalled (these change slowly;
+    // registered so the priority logic starts at registers)
+    reg [LASERS-1:0] usable_reg = {LASERS{1'b0}};
+    always @(posedge clk) usable_reg <= laser_mask & zeroed & ~stalled;
     integer l;
     always @(posedge clk) begin
         open_found <= 1'b0;
@@ -213,7 +248,7 @@ module laser_sequencer #(
         miss_found <= 1'b0;
         miss_pick <= {AI{1'b0}};
         for (l = LASERS - 1; l >= 0; l = l - 1) begin
-            if (laser_mask[l] && zeroed[l] && !stalled[l] && in_window[l] && !served_reg[l]) begin
+            if (usable_reg[l] && in_window[l] && !served_reg[l]) begin
                 open_found <= 1'b1;
                 open_pick <= l[AI-1:0];
             end
@@ -274,7 +309,11 @@ module laser_sequencer #(
                 flags_reg <= 8'd0;
                 start_count_reg <= act_count_reg;
                 primed_reg <= 1'b0;
-                if (!mode_acq_reg) begin
+                // the switch-on first: its condition is one registered flag (act_go_reg)
+                if (mode_acq_reg && act_go_reg) begin
+                    clear_reg <= 1'b1;
+                    state_reg <= S_ON;
+                end else if (!mode_acq_reg) begin
                     state_reg <= S_IDLE;
                 end else if (act_masked_reg) begin
                     state_reg <= S_NEXT;
@@ -282,10 +321,6 @@ module laser_sequencer #(
                     flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     clear_reg <= 1'b1;
                     state_reg <= S_OFF;
-                end else if (act_zeroed_reg) begin
-                    clear_reg <= 1'b1;
-                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
-                    state_reg <= S_ON;
                 end
                 // else: the motor has not passed its beam-break yet; it will, or it stalls
             end
@@ -313,12 +348,10 @@ module laser_sequencer #(
                     flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
                     state_reg <= S_OFF;
                 end else begin
-                    guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
                     state_reg <= S_ON;
                 end
             end
             S_ON: begin
-                if (!listening) guard_reg <= guard_reg - 1'b1;
                 primed_reg <= 1'b1;
                 if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                 drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
