@@ -117,6 +117,8 @@ async def a_stalled_motor_is_reported_and_skipped(dut):
     await tb.revs(5)
     stalls = [f for f in tb.frames if f["laser"] == 2]
     assert stalls and all(f["flags"] & FLAG["STALL"] for f in stalls)
+    # no window opened, so nothing can have been hit (whatever the last window left)
+    assert all(f["flags"] & FLAG["NO_HIT"] for f in stalls), stalls
     others = [f for f in tb.frames if f["laser"] != 2]
     assert len(others) >= 3 and all(f["flags"] == 0 for f in others)
 

@@ -72,10 +72,12 @@ module ccpu_top #(
 
     // ------------------------------------------------------------ time base
     reg [7:0] us_div_reg = 8'd0;
+    reg       us_last_reg = 1'b0;  // the divider's last clock: known a clock ahead
     reg       tick_us_reg = 1'b0;
     always @(posedge clk) begin
         tick_us_reg <= 1'b0;
-        if (rst_top || us_div_reg == US_DIV[7:0] - 8'd1) begin
+        us_last_reg <= !rst_top && (us_div_reg == US_DIV[7:0] - 8'd2);
+        if (rst_top || us_last_reg) begin
             us_div_reg <= 8'd0;
             tick_us_reg <= ~rst_top;
         end else begin
@@ -134,17 +136,16 @@ module ccpu_top #(
     );
 
     // beam-breaks one clock later, in step with the quadrature decoders' registered outputs;
-    // photodiode edges two, in step with the sequencer's registered view of the active motor
+    // photodiode rises two, in step with the sequencer's registered view of the active motor
+    // (falls go to the captures a clock ahead, which register them in step)
     reg [PHOTOS-1:0] pd_rise_early = {PHOTOS{1'b0}};
     reg [PHOTOS-1:0] pd_fall_early = {PHOTOS{1'b0}};
     reg [PHOTOS-1:0] pd_rise = {PHOTOS{1'b0}};
-    reg [PHOTOS-1:0] pd_fall = {PHOTOS{1'b0}};
     reg [LASERS-1:0] beam_rise = {LASERS{1'b0}};
     always @(posedge clk) begin
         pd_rise_early <= in_rise[3*LASERS +: PHOTOS];
         pd_fall_early <= in_fall[3*LASERS +: PHOTOS];
         pd_rise <= pd_rise_early;
-        pd_fall <= pd_fall_early;
         beam_rise <= in_rise[2*LASERS +: LASERS];
     end
 
@@ -237,10 +238,15 @@ module ccpu_top #(
         for (g = 0; g < PHOTOS; g = g + 1) begin : photodiode
             wire [27:0] shift_in;
             wire [27:0] shift_out;
+            // the reset and the window's clear in one register by the capture, so neither
+            // crosses the chip into its enables; the clear lands a clock late, long before
+            // the window accepts edges (the sequencer's switch-on guard)
+            reg         cap_reset_reg = 1'b0;
+            always @(posedge clk) cap_reset_reg <= rsts[R_CAP] || capture_clear;
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
-                .clk(clk), .rst(rsts[R_CAP]), .clear(capture_clear),
+                .clk(clk), .rst(cap_reset_reg), .clear(1'b0),
                 .accept(capture_accept),
-                .pd_rise(pd_rise[g]), .pd_fall(pd_fall[g]), .count(active_count),
+                .pd_rise(pd_rise[g]), .pd_fall_next(pd_fall_early[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
                 .shift(g < FRAME_PHOTOS ? cap_shift : 1'b0), .shift_in(shift_in),
                 .shift_out(shift_out),

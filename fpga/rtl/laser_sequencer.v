@@ -318,7 +318,10 @@ module laser_sequencer #(
                 end else if (act_masked_reg) begin
                     state_reg <= S_NEXT;
                 end else if (act_stalled_reg) begin
+                    // no window: nothing hit (the captures' hit is still the last window's
+                    // until the clear reaches them)
                     flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
+                    flags_reg[CCPU_CAPTURE_FLAG_NO_HIT[2:0]] <= 1'b1;
                     clear_reg <= 1'b1;
                     state_reg <= S_OFF;
                 end
@@ -346,6 +349,7 @@ module laser_sequencer #(
                 clear_reg <= 1'b1;
                 if (missing_reg) begin
                     flags_reg[CCPU_CAPTURE_FLAG_MISSED[2:0]] <= 1'b1;
+                    flags_reg[CCPU_CAPTURE_FLAG_NO_HIT[2:0]] <= 1'b1;  // no window, as above
                     state_reg <= S_OFF;
                 end else begin
                     state_reg <= S_ON;

@@ -25,7 +25,7 @@ module photo_capture #(
     input  wire                     clear,        // start of a window: forget the last one
     input  wire                     accept,       // rising edges start a pulse while high
     input  wire                     pd_rise,
-    input  wire                     pd_fall,
+    input  wire                     pd_fall_next, // the falling edge, a clock ahead of count
     input  wire [COUNTER_WIDTH-1:0] count,        // active motor's angle count
     input  wire                     step,         // active motor's encoder step
     input  wire [TIME_W-1:0]        since_step,   // clocks since the active motor's last step
@@ -69,15 +69,30 @@ module photo_capture #(
     reg                     fall_span_wait_reg = 1'b0;
     reg [WIDTH_W-1:0]       width_reg = {WIDTH_W{1'b0}};
 
-    // registered a clock ahead of the fall, so the comparison is off the commit path; a step in
-    // that clock can make the choice between two pulses of nearly equal width one count off.
-    // A width that saturated a clock ahead may be longer than it says: not kept. One that
-    // saturates in the fall's own clock is exact (that clock's step is past the fall's count).
-    wire saturated = (cur_width_reg == {WIDTH_W{1'b1}});
-    reg  widest_reg = 1'b1;
-    always @(posedge clk) widest_reg <= (!hit_reg || (cur_width_reg > width_reg)) && !saturated;
-    wire widest = widest_reg;
-    wire closing = pd_fall && open_reg;
+    // The fall of an open pulse (closing) and its commit (taking: the fall of the widest pulse
+    // so far, whose width did not saturate) are decided a clock ahead, from pd_fall_next and
+    // the values the registers take next, so the hundred-odd enables taking drives come
+    // straight from a flip-flop. The width comparison is registered a clock before that (wider_reg),
+    // so a step in the last two clocks before a fall can make the choice between two pulses of
+    // nearly equal width one count off.
+    wire opening = pd_rise && accept;
+    reg  closing_reg = 1'b0;
+    reg  taking_reg = 1'b0;
+    reg  saturated_reg = 1'b0;  // cur_width_reg is all ones: the pulse may be longer
+    reg  wider_reg = 1'b0;      // the pulse in progress is wider than the widest so far
+    wire open_d = (rst || clear) ? 1'b0 : opening ? 1'b1 : (closing_reg ? 1'b0 : open_reg);
+    wire counting = step && open_reg && !saturated_reg && !opening;
+    wire saturated_d = opening ? 1'b0
+                     : counting ? (cur_width_reg == {{(WIDTH_W-1){1'b1}}, 1'b0}) : saturated_reg;
+    wire closing_d = pd_fall_next && open_d;
+    always @(posedge clk) begin
+        saturated_reg <= saturated_d;
+        closing_reg <= closing_d;
+        wider_reg <= cur_width_reg > width_reg;
+        taking_reg <= closing_d && (!hit_reg || wider_reg) && !saturated_d;
+    end
+    wire closing = closing_reg;
+    wire taking = taking_reg;
 
     assign busy = open_reg || cur_span_wait_reg || rise_span_wait_reg || fall_span_wait_reg;
     assign hit = hit_reg;
@@ -95,21 +110,13 @@ module photo_capture #(
     // The control state (open, waits, hit, pulses) obeys rst and clear; the data registers do
     // not, so their enables are a single LUT away from registers (a clear only matters through
     // open_reg and hit_reg: data loaded in a clear's clock is never used).
-    wire opening = pd_rise && accept;
-    wire taking = closing && widest;  // this pulse replaces the widest so far
 
     // the pulse in progress: control
     always @(posedge clk) begin
-        if (rst || clear) begin
-            open_reg <= 1'b0;
-            cur_span_wait_reg <= 1'b0;
-        end else if (opening) begin
-            open_reg <= 1'b1;
-            cur_span_wait_reg <= ~step;
-        end else begin
-            if (closing) open_reg <= 1'b0;
-            if (step) cur_span_wait_reg <= 1'b0;
-        end
+        open_reg <= open_d;
+        if (rst || clear) cur_span_wait_reg <= 1'b0;
+        else if (opening) cur_span_wait_reg <= ~step;
+        else if (step) cur_span_wait_reg <= 1'b0;
     end
 
     // the pulse in progress: data
@@ -121,7 +128,7 @@ module photo_capture #(
             cur_width_reg <= {{(WIDTH_W-1){1'b0}}, step};
         end else if (step) begin
             if (cur_span_wait_reg) cur_rise_span_reg <= since_step;
-            if (open_reg && !saturated) cur_width_reg <= cur_width_reg + 1'b1;
+            if (counting) cur_width_reg <= cur_width_reg + 1'b1;
         end
     end
 

@@ -115,7 +115,7 @@ module tb_laser_sequencer #(
     /* verilator lint_off PINCONNECTEMPTY */
     photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) cap (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
-        .pd_rise(rise_reg), .pd_fall(fall_reg), .count(seq_count),
+        .pd_rise(rise_reg), .pd_fall_next(~lit & lit_reg), .count(seq_count),
         .step(seq_step), .since_step(since_step), .shift(1'b0), .shift_in(28'd0),
         .shift_out(), .busy(busy), .hit(hit), .pulses(pulses),
         .rise_count(rise_count), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(),
