@@ -34,8 +34,16 @@ synth: $(BUILD)/ice40_synth.log $(BUILD)/xc7_synth.log ## yosys resource reports
 $(ICE).json: $(RTL) boards/icebreaker/icebreaker_top.v | $(BUILD)
 	yosys -q -l $(ICE)_synth.log -p "read_verilog $(ICE_DEFS) -Irtl $(RTL) boards/icebreaker/icebreaker_top.v; synth_ice40 -top icebreaker_top -json $@"
 
+# the seed of the last place and route, rewritten only when it changes, so a new
+# NEXTPNR_SEED places and routes again
+$(BUILD)/nextpnr_seed: FORCE | $(BUILD)
+	@echo $(NEXTPNR_SEED) | cmp -s - $@ || echo $(NEXTPNR_SEED) > $@
+
+.PHONY: FORCE
+FORCE:
+
 # --timing-allow-fail: the report states the Fmax; resources.py says whether it meets PLL_MHZ
-$(ICE).asc: $(ICE).json boards/icebreaker/icebreaker.pcf
+$(ICE).asc: $(ICE).json boards/icebreaker/icebreaker.pcf $(BUILD)/nextpnr_seed
 	nextpnr-ice40 -q --up5k --package sg48 --freq $(PLL_MHZ) --seed $(NEXTPNR_SEED) --timing-allow-fail \
 	  --pcf boards/icebreaker/icebreaker.pcf --json $< --asc $@ \
 	  --report $(ICE)_report.json -l $(ICE)_pnr.log
