@@ -136,16 +136,14 @@ module ccpu_top #(
     );
 
     // beam-breaks one clock later, in step with the quadrature decoders' registered outputs;
-    // photodiode rises two, in step with the sequencer's registered view of the active motor
-    // (falls go to the captures a clock ahead, which register them in step)
+    // photodiode edges two, in step with the sequencer's registered view of the active motor
+    // (the captures take them a clock ahead, pd_*_early, and register them in step)
     reg [PHOTOS-1:0] pd_rise_early = {PHOTOS{1'b0}};
     reg [PHOTOS-1:0] pd_fall_early = {PHOTOS{1'b0}};
-    reg [PHOTOS-1:0] pd_rise = {PHOTOS{1'b0}};
     reg [LASERS-1:0] beam_rise = {LASERS{1'b0}};
     always @(posedge clk) begin
         pd_rise_early <= in_rise[3*LASERS +: PHOTOS];
         pd_fall_early <= in_fall[3*LASERS +: PHOTOS];
-        pd_rise <= pd_rise_early;
         beam_rise <= in_rise[2*LASERS +: LASERS];
     end
 
@@ -246,7 +244,7 @@ module ccpu_top #(
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
                 .clk(clk), .rst(cap_reset_reg), .clear(1'b0),
                 .accept(capture_accept),
-                .pd_rise(pd_rise[g]), .pd_fall_next(pd_fall_early[g]), .count(active_count),
+                .pd_rise_next(pd_rise_early[g]), .pd_fall_next(pd_fall_early[g]), .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
                 .shift(g < FRAME_PHOTOS ? cap_shift : 1'b0), .shift_in(shift_in),
                 .shift_out(shift_out),
@@ -338,6 +336,17 @@ module ccpu_top #(
     endfunction
     localparam [255:0] CAP_DATA = cap_data_slots(0);
     localparam [7:0]   CAP_LAST = 2 * CAP_BYTES[7:0] + 8'd1;  // the high nibble of the last byte
+    // CAP_DATA in a block RAM (a ROM), read every clock: the 8-input lookup costs no logic
+    // (it took four LUT levels). data_ahead_reg is the RAM's output register, which has no
+    // initial value on an iCE40; it is read only in a CAPTURE, long after the first clock.
+    (* ram_style = "block" *) reg cap_data_rom [0:255];
+    integer ri;
+    initial begin
+        for (ri = 0; ri < 256; ri = ri + 1) cap_data_rom[ri] = CAP_DATA[ri];
+    end
+    reg       data_ahead_reg;
+    wire [7:0] slot_ahead;
+    always @(posedge clk) data_ahead_reg <= cap_data_rom[slot_ahead];
 
     // The writer's state, one-hot: idle, writing a STATUS, writing a CAPTURE. Leaving idle is
     // decided a clock ahead from registers (go_*_reg), so the choice is off the state's
@@ -351,8 +360,11 @@ module ccpu_top #(
     reg             go_stat_reg = 1'b0;
     reg [6:0]       fidx_reg = 7'd0;
     reg             half_reg = 1'b0;       // CAPTURE: the high nibble of byte fidx_reg
-    reg [7:0]       slot_ahead_reg = 8'd2; // CAPTURE: the slot after next, {fidx, half} + 2
+    // CAPTURE: {fidx, half} + 3, the slot whose CAP_DATA bit is read (2 while idle, 3 from
+    // the frame's first slot) into data_ahead_reg, a clock later the slot after next
+    reg [7:0]       slot_ahead_reg = 8'd2;
     reg             shift_ahead_reg = 1'b0;
+    assign slot_ahead = slot_ahead_reg;
     reg             shift_reg = 1'b0;      // CAPTURE: this slot takes a nibble off the chain
     reg [3:0]       lo_reg = 4'd0;
     reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
@@ -380,10 +392,11 @@ module ccpu_top #(
     endfunction
 
     // STATUS body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
-    // words. The word for bytes 4k+1..4k+4 is picked by a one-hot select (an AND-OR of the five
-    // words that are not constants, where an 8:1 multiplexer took a level more), loaded whole
-    // into stat_word_reg as byte 4k is written (the type byte, or the last byte of the word
-    // before) and shifted out a byte a clock.
+    // words. The word for bytes 4k+1..4k+4 is loaded whole into stat_word_reg as byte 4k is
+    // written (the type byte, or the last byte of the word before) and shifted out a byte a
+    // clock. The load is an AND-OR of the five words that are not constants under a one-hot
+    // select that is zero on the clocks that shift, ORed with the shifted word: two LUT levels
+    // (a multiplexer between the load and the shift took four).
     wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
     wire [31:0] stat_words [0:7];
     generate
@@ -401,33 +414,40 @@ module ccpu_top #(
     assign stat_words[6] = {last_seq, dropped_reg, cmd_errors_reg, cmds_ok_reg};
     assign stat_words[7] = 32'd0;
 
-    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word stat_word_reg takes next
-    reg        word_load_reg = 1'b1;   // this byte is the last of a word: load the next one
+    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word the next load takes
+    reg [7:0]  load_sel_reg = 8'd1;    // word_sel_reg on a clock that loads, else zero
+    reg        shifting_reg = 1'b0;    // a clock that shifts: not the last byte of a word
     reg [31:0] stat_word_reg = 32'd0;
     reg [31:0] picked;
     integer    wi;
     always @(*) begin
         picked = 32'd0;
         for (wi = 0; wi < 8; wi = wi + 1)
-            if (word_sel_reg[wi]) picked = picked | stat_words[wi];
+            if (load_sel_reg[wi]) picked = picked | stat_words[wi];
     end
     always @(posedge clk) begin
         if (!w_stat_reg) word_sel_reg <= 8'd1;
         else if (fidx_reg[1:0] == 2'd2) word_sel_reg <= {word_sel_reg[6:0], 1'b0};
-        word_load_reg <= !w_stat_reg || (fidx_reg[1:0] == 2'd3);
-        if (word_load_reg) stat_word_reg <= picked;
-        else stat_word_reg <= {8'd0, stat_word_reg[31:8]};
+        // (word_sel_reg does not move on the clock after byte 4k + 3)
+        if (!w_stat_reg) load_sel_reg <= 8'd1;
+        else load_sel_reg <= (fidx_reg[1:0] == 2'd3) ? word_sel_reg : 8'd0;
+        shifting_reg <= w_stat_reg && (fidx_reg[1:0] != 2'd3);
+        stat_word_reg <= picked | (shifting_reg ? {8'd0, stat_word_reg[31:8]} : 32'd0);
     end
     wire [7:0] stat_byte = (fidx_reg == 7'd0) ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
 
     wire [7:0] cap_byte = (fidx_reg == 7'd0) ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
     wire [7:0] fbyte = w_cap_reg ? cap_byte : stat_byte;
-    // the frame's last slot, registered: known a slot ahead since the slots count up one by one
+    // the frame's last slot, registered: known a slot ahead since the slots count up one by one,
+    // from compares registered a clock before that (a slot is the one before the last)
     reg        flast_reg = 1'b0;
+    reg        cap_last_reg = 1'b0;   // CAPTURE: this slot is CAP_LAST - 1
+    reg        stat_last_reg = 1'b0;  // STATUS: this byte is the one before the last
     wire       flast = flast_reg;
     always @(posedge clk) begin
-        flast_reg <= !rst_top && ((w_cap_reg && {fidx_reg, half_reg} == CAP_LAST - 8'd1)
-                    || (w_stat_reg && fidx_reg == STAT_BYTES[6:0] - 7'd1));
+        cap_last_reg <= (slot_ahead_reg == CAP_LAST + 8'd1);
+        stat_last_reg <= (fidx_reg == STAT_BYTES[6:0] - 7'd2);
+        flast_reg <= !rst_top && ((w_cap_reg && cap_last_reg) || (w_stat_reg && stat_last_reg));
     end
 
     // the queue's write port, registered to keep the byte multiplexer off the RAM's path
@@ -443,7 +463,11 @@ module ccpu_top #(
         wr_commit_q <= flast;
         wr_len_q <= w_cap_reg ? CAP_BYTES[6:0] + 7'd1 : STAT_BYTES[6:0] + 7'd1;
     end
-    wire deciding = w_idle_reg && !wr_commit_q && !go_cap_reg && !go_drop_reg && !go_stat_reg;
+    // the decisions' common terms, kept as nets so each decision is two LUT levels (left to
+    // itself, synthesis chains them through LUTs it shares with the status bookkeeping)
+    (* keep *) wire writer_free = w_idle_reg && !wr_commit_q && !go_stat_reg && !rst_top;
+    (* keep *) wire cap_ready = cap_pending_reg && !go_cap_reg && !go_drop_reg;
+    (* keep *) wire stat_ready = status_due_reg && !cap_pending_reg && !go_cap_reg && !go_drop_reg;
 
     // status bookkeeping: what the next STATUS reports, snapshotted as it is decided
     always @(posedge clk) begin
@@ -498,9 +522,9 @@ module ccpu_top #(
     // decisions, a clock ahead; a capture goes first (the commit of the frame before must
     // have landed: `full` is decided on it)
     always @(posedge clk) begin
-        go_cap_reg <= !rst_top && deciding && cap_pending_reg && !queue_full;
-        go_drop_reg <= !rst_top && deciding && cap_pending_reg && queue_full;
-        go_stat_reg <= !rst_top && deciding && !cap_pending_reg && status_due_reg && !queue_full;
+        go_cap_reg <= writer_free && cap_ready && !queue_full;
+        go_drop_reg <= writer_free && cap_ready && queue_full;
+        go_stat_reg <= writer_free && stat_ready && !queue_full;
         done_reg <= go_drop_reg || (w_cap_reg && flast);
         if (frame_start) cap_pending_reg <= 1'b1;
         if (go_drop_reg || go_cap_reg) cap_pending_reg <= 1'b0;
@@ -520,7 +544,7 @@ module ccpu_top #(
         if (w_idle_reg) begin
             fidx_reg <= 7'd0;
             half_reg <= 1'b0;
-            slot_ahead_reg <= 8'd2;
+            slot_ahead_reg <= go_cap_reg ? 8'd3 : 8'd2;
             shift_ahead_reg <= CAP_DATA[1];
             shift_reg <= 1'b0;
         end
@@ -529,7 +553,7 @@ module ccpu_top #(
             if (half_reg) fidx_reg <= fidx_reg + 7'd1;
             else lo_reg <= nibble;
             slot_ahead_reg <= slot_ahead_reg + 8'd1;
-            shift_ahead_reg <= CAP_DATA[slot_ahead_reg];
+            shift_ahead_reg <= data_ahead_reg;
             shift_reg <= shift_ahead_reg;
         end
         if (w_stat_reg) fidx_reg <= fidx_reg + 7'd1;

@@ -20,8 +20,8 @@ module input_filter #(
     output wire [WIDTH-1:0]    fall        // one-clock strobe when level goes low
 );
 
-    localparam integer HALF = (WIDTH + 1) / 2;
-    localparam [WIDTH-1:0] LO = {WIDTH{1'b1}} >> (WIDTH - HALF);  // the bits work_lo_reg watches
+    localparam integer GROUP = 4;  // bits per work flag
+    localparam integer GROUPS = (WIDTH + GROUP - 1) / GROUP;
 
     reg [WIDTH-1:0]    meta_reg = {WIDTH{1'b0}};
     reg [WIDTH-1:0]    sync_reg = {WIDTH{1'b0}};
@@ -32,20 +32,29 @@ module input_filter #(
     // held == limit, per bit, kept with each update of held so the accept is a LUT away from
     // registers: next = held + 1 == limit while counting, limit == 0 after a restart
     reg [WIDTH-1:0]    due_reg = {WIDTH{1'b1}};
-    // some bit may differ from its level this clock, or the width changed: registered in two
-    // halves, so the skip is off the per-bit paths. A bit can only differ if it differed a clock
-    // ago or its synchroniser moved.
-    reg                work_lo_reg = 1'b1;
-    reg                work_hi_reg = 1'b1;
-    reg [FILTER_W-1:0] limit_reg = {FILTER_W{1'b0}};     // accept when held reaches this
+    // per group of GROUP bits: some bit of it may differ from its level this clock, or the
+    // width changed. Registered, so the skip is off the per-bit paths, and a flag per group, so
+    // each is two LUT levels and each bit's enable takes one flag. A bit can only differ if it
+    // differed a clock ago or its synchroniser moved.
+    reg [GROUPS-1:0]   work_reg = {GROUPS{1'b1}};
+    reg [FILTER_W-1:0] width_was_reg = {FILTER_W{1'b0}};  // min_width a clock ago
     reg [FILTER_W-1:0] limit_m1_reg = {FILTER_W{1'b1}};  // limit - 1 (all ones for 0: unused)
     reg                limit_zero_reg = 1'b1;
-    reg                limit_moved_reg = 1'b1;  // the width changed a clock ago
-    wire [FILTER_W-1:0] limit_next = (min_width == 0) ? {FILTER_W{1'b0}} : min_width - 1'b1;
-    wire                work = work_lo_reg || work_hi_reg;
+    // the width changed a clock ago (0 to 1 or back too, though both mean 1: a work clock more
+    // is harmless, and comparing the widths themselves keeps the subtraction off this path)
+    reg                limit_moved_reg = 1'b1;
 
     wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
     wire [WIDTH-1:0] active = differs | (meta_reg ^ sync_reg);
+
+    reg [GROUPS-1:0] group_active;
+    integer g, j;
+    always @(*) begin
+        group_active = {GROUPS{1'b0}};
+        for (g = 0; g < GROUPS; g = g + 1)
+            for (j = g * GROUP; j < (g + 1) * GROUP && j < WIDTH; j = j + 1)
+                group_active[g] = group_active[g] | active[j];
+    end
 
     assign level = level_reg;
     assign rise = rise_reg;
@@ -60,10 +69,9 @@ module input_filter #(
         meta_reg <= in_async;
         sync_reg <= meta_reg;
         // a new width restarts every count (below) with its own `due`
-        work_lo_reg <= ((active & LO) != 0) || limit_moved_reg || rst;
-        limit_moved_reg <= (limit_next != limit_reg);
-        work_hi_reg <= (active & ~LO) != 0;
-        limit_reg <= limit_next;
+        work_reg <= group_active | {GROUPS{limit_moved_reg || rst}};
+        limit_moved_reg <= (min_width != width_was_reg);
+        width_was_reg <= min_width;
         // each a function of min_width alone: a LUT per bit
         limit_m1_reg <= (min_width <= 1) ? {FILTER_W{1'b1}} : min_width - {{(FILTER_W-2){1'b0}}, 2'd2};
         limit_zero_reg <= (min_width <= 1);
@@ -76,8 +84,8 @@ module input_filter #(
             level_reg <= {WIDTH{1'b0}};
             due_reg <= {WIDTH{limit_zero_reg}};
             for (i = 0; i < WIDTH; i = i + 1) held_mem[i] <= {FILTER_W{1'b0}};
-        end else if (work) begin
-            for (i = 0; i < WIDTH; i = i + 1) begin
+        end else if (work_reg != 0) begin  // (skips the loop in simulation)
+            for (i = 0; i < WIDTH; i = i + 1) if (work_reg[i / GROUP]) begin
                 if (!differs[i] || due_reg[i]) begin
                     held_mem[i] <= {FILTER_W{1'b0}};
                     due_reg[i] <= limit_zero_reg;

@@ -23,8 +23,9 @@ module photo_capture #(
     input  wire                     clk,
     input  wire                     rst,
     input  wire                     clear,        // start of a window: forget the last one
-    input  wire                     accept,       // rising edges start a pulse while high
-    input  wire                     pd_rise,
+    input  wire                     accept,       // a rising edge starts a pulse if high
+                                                  // with pd_rise_next
+    input  wire                     pd_rise_next, // the rising edge, a clock ahead of count
     input  wire                     pd_fall_next, // the falling edge, a clock ahead of count
     input  wire [COUNTER_WIDTH-1:0] count,        // active motor's angle count
     input  wire                     step,         // active motor's encoder step
@@ -75,20 +76,32 @@ module photo_capture #(
     // straight from a flip-flop. The width comparison is registered a clock before that (wider_reg),
     // so a step in the last two clocks before a fall can make the choice between two pulses of
     // nearly equal width one count off.
-    wire opening = pd_rise && accept;
+    // opening too is registered from the edge a clock ahead: accept comes from the sequencer,
+    // across the chip, and opening drives the enables of the pulse in progress
+    reg  opening_reg = 1'b0;
+    wire opening = opening_reg;
     reg  closing_reg = 1'b0;
     reg  taking_reg = 1'b0;
     reg  saturated_reg = 1'b0;  // cur_width_reg is all ones: the pulse may be longer
+    reg  last_step_reg = 1'b0;  // cur_width_reg is one below all ones: the next step saturates
     reg  wider_reg = 1'b0;      // the pulse in progress is wider than the widest so far
     wire open_d = (rst || clear) ? 1'b0 : opening ? 1'b1 : (closing_reg ? 1'b0 : open_reg);
     wire counting = step && open_reg && !saturated_reg && !opening;
-    wire saturated_d = opening ? 1'b0
-                     : counting ? (cur_width_reg == {{(WIDTH_W-1){1'b1}}, 1'b0}) : saturated_reg;
+    // cur_width > width as the borrow of width - cur_width: a carry chain, where a compare
+    // mapped to LUTs took four levels
+    wire [WIDTH_W:0] width_less = {1'b0, width_reg} - {1'b0, cur_width_reg};
+    wire wider_d = width_less[WIDTH_W];
+    wire saturated_d = opening ? 1'b0 : (counting && last_step_reg) || saturated_reg;
     wire closing_d = pd_fall_next && open_d;
     always @(posedge clk) begin
+        opening_reg <= pd_rise_next && accept;
         saturated_reg <= saturated_d;
+        // kept with cur_width_reg, so the wide compare is off the commit's path (WIDTH_W >= 2:
+        // the opening value is 0 or 1)
+        if (opening) last_step_reg <= 1'b0;
+        else if (counting) last_step_reg <= (cur_width_reg == {{(WIDTH_W-2){1'b1}}, 2'b01});
         closing_reg <= closing_d;
-        wider_reg <= cur_width_reg > width_reg;
+        wider_reg <= wider_d;
         taking_reg <= closing_d && (!hit_reg || wider_reg) && !saturated_d;
     end
     wire closing = closing_reg;

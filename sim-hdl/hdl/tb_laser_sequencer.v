@@ -82,13 +82,9 @@ module tb_laser_sequencer #(
     wire [31:0] seq_count;
     wire        seq_step;
     reg         lit_reg = 1'b0;
-    reg         rise_reg = 1'b0;
-    reg         fall_reg = 1'b0;
     reg [15:0]  since_step = 16'd1;
     always @(posedge clk) begin
         lit_reg <= lit;
-        rise_reg <= lit & ~lit_reg;
-        fall_reg <= ~lit & lit_reg;
         since_step <= seq_step ? 16'd1 : since_step + 16'd1;
     end
 
@@ -115,7 +111,7 @@ module tb_laser_sequencer #(
     /* verilator lint_off PINCONNECTEMPTY */
     photo_capture #(.COUNTER_WIDTH(32), .TIME_W(16)) cap (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
-        .pd_rise(rise_reg), .pd_fall_next(~lit & lit_reg), .count(seq_count),
+        .pd_rise_next(lit & ~lit_reg), .pd_fall_next(~lit & lit_reg), .count(seq_count),
         .step(seq_step), .since_step(since_step), .shift(1'b0), .shift_in(28'd0),
         .shift_out(), .busy(busy), .hit(hit), .pulses(pulses),
         .rise_count(rise_count), .fall_count(), .rise_dt(), .rise_span(), .fall_dt(),

@@ -35,8 +35,7 @@ module tb_photo_capture #(
     always #(HALF_PERIOD_NS) clk = ~clk;
 
     reg [15:0] phase = 16'd0;
-    reg        pd_q = 1'b0;   // the input, a clock and two clocks late: edges from these, and
-    reg        pd_qq = 1'b0;  // the fall a clock ahead from the input and pd_q
+    reg        pd_q = 1'b0;   // the input a clock late: the edges a clock ahead from the input
     wire       step = (phase == STEP_CLKS - 1);
     initial begin
         count = 32'd0;
@@ -44,7 +43,6 @@ module tb_photo_capture #(
     end
     always @(posedge clk) begin
         pd_q <= pd;
-        pd_qq <= pd_q;
         phase <= step ? 16'd0 : phase + 16'd1;
         if (step) count <= count + 32'd1;
         // saturating, as in ccpu_top
@@ -54,7 +52,7 @@ module tb_photo_capture #(
 
     photo_capture #(.COUNTER_WIDTH(32), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) dut (
         .clk(clk), .rst(rst), .clear(clear), .accept(accept),
-        .pd_rise(pd_q & ~pd_qq), .pd_fall_next(~pd & pd_q), .count(count), .step(step),
+        .pd_rise_next(pd & ~pd_q), .pd_fall_next(~pd & pd_q), .count(count), .step(step),
         .since_step(since_step), .shift(shift), .shift_in(shift_in), .shift_out(shift_out),
         .busy(busy), .hit(hit), .pulses(pulses),
         .rise_count(rise_count), .width(width), .fall_count(fall_count), .rise_dt(rise_dt),
