@@ -209,9 +209,12 @@ module ccpu_top #(
 
     // ------------------------------------------------------------ photodiode captures
     reg [TIME_W-1:0] since_step_reg = {TIME_W{1'b0}};
+    reg              since_full_reg = 1'b0;  // since_step_reg is all ones: it stays there
     always @(posedge clk) begin
         if (active_step) since_step_reg <= {{(TIME_W-1){1'b0}}, 1'b1};
-        else if (since_step_reg != {TIME_W{1'b1}}) since_step_reg <= since_step_reg + 1'b1;
+        else if (!since_full_reg) since_step_reg <= since_step_reg + 1'b1;
+        since_full_reg <= !active_step
+                          && (since_full_reg || since_step_reg == {{(TIME_W-1){1'b1}}, 1'b0});
     end
 
     wire [PHOTOS-1:0]   pd_busy;
@@ -434,9 +437,12 @@ module ccpu_top #(
         shifting_reg <= w_stat_reg && (fidx_reg[1:0] != 2'd3);
         stat_word_reg <= picked | (shifting_reg ? {8'd0, stat_word_reg[31:8]} : 32'd0);
     end
-    wire [7:0] stat_byte = (fidx_reg == 7'd0) ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
+    // the frame's type byte is next: its first byte (both slots of it in a CAPTURE)
+    reg        first_reg = 1'b1;
+    always @(posedge clk) first_reg <= w_idle_reg || (first_reg && w_cap_reg && !half_reg);
+    wire [7:0] stat_byte = first_reg ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
 
-    wire [7:0] cap_byte = (fidx_reg == 7'd0) ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
+    wire [7:0] cap_byte = first_reg ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
     wire [7:0] fbyte = w_cap_reg ? cap_byte : stat_byte;
     // the frame's last slot, registered: known a slot ahead since the slots count up one by one,
     // from compares registered a clock before that (a slot is the one before the last)

@@ -6,6 +6,10 @@
 // 2^FILTER_W - 1). Every bit sees the same latency (2 + max(min_width, 1) clocks), so relative
 // edge timing is preserved. The filter works on the whole vector and skips the per-bit work on
 // clocks where no bit is changing, which keeps event-driven simulation fast.
+// Its own hierarchy in synthesis: its outputs are registers, so nothing is lost at the
+// boundary, and LUT mapping here is not relaxed to the depth of the rest of the design (the work
+// flags became chains of four LUTs).
+(* keep_hierarchy *)
 module input_filter #(
     parameter integer WIDTH = 1,
     parameter integer FILTER_W = 4
