@@ -10,7 +10,7 @@ PLL_MHZ ?= 48
 ICE_DEFS := $(if $(filter 24,$(PLL_MHZ)),-DPLL_24MHZ,)
 ICE := $(BUILD)/icebreaker$(PLL_MHZ)
 
-.PHONY: help lint synth bitstream bench clean
+.PHONY: help lint synth bitstream timing bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 10
@@ -43,16 +43,21 @@ $(BUILD)/nextpnr_seed: FORCE | $(BUILD)
 FORCE:
 
 # --timing-allow-fail: the report states the Fmax; resources.py says whether it meets PLL_MHZ
-$(ICE).asc: $(ICE).json boards/icebreaker/icebreaker.pcf $(BUILD)/nextpnr_seed
+$(ICE).asc $(ICE).sdf &: $(ICE).json boards/icebreaker/icebreaker.pcf $(BUILD)/nextpnr_seed
 	nextpnr-ice40 -q --up5k --package sg48 --freq $(PLL_MHZ) --seed $(NEXTPNR_SEED) --timing-allow-fail \
 	  --pcf boards/icebreaker/icebreaker.pcf --json $< --asc $@ \
-	  --report $(ICE)_report.json -l $(ICE)_pnr.log
+	  --report $(ICE)_report.json --sdf $(ICE).sdf -l $(ICE)_pnr.log
 
 $(ICE).bin: $(ICE).asc
 	icepack $< $@
 
 bitstream: $(ICE).bin ## iCEBreaker (UP5K) bitstream (PLL_MHZ=48 or 24): yosys, nextpnr-ice40, icepack; Fmax
 	@$(PYTHON) scripts/resources.py pnr $(ICE)_report.json $(PLL_MHZ)
+
+# the issue's Fmax target; the SDF is the bitstream's own placement and routing
+TIMING_MHZ ?= 60
+timing: $(ICE).sdf ## every register input's slack at TIMING_MHZ (default 60) from nextpnr's SDF, by block
+	@$(PYTHON) scripts/sdf_slack.py $(ICE).sdf $(TIMING_MHZ)
 
 bench: ## the CCPU benchmark (theodolite bench ccpu): revolutions per fix, accuracy, speed
 	$(PYTHON) -m theodolite.cli bench ccpu

@@ -23,7 +23,7 @@ CCPU_RTL = [
     "uart_tx.v",
     "uart_rx.v",
     "cmd_rx.v",
-    "reset_copy.v",
+    "reg_copy.v",
 ]
 
 

@@ -54,7 +54,7 @@ module ccpu_top #(
     localparam integer STAT_BYTES = CCPU_STATUS_LEN;
 
     // ------------------------------------------------------------ reset
-    // The reset, registered once per block that uses it (reset_copy): each copy drives one
+    // The reset, registered once per block that uses it (reg_copy): each copy drives one
     // block, so no single net carries it across the chip (the iCE40's global buffers are taken
     // by the clock and the widest enables). Every copy follows rst a clock later.
     // (the captures share one: their reset reaches a few control flip-flops each)
@@ -65,7 +65,7 @@ module ccpu_top #(
     genvar r;
     generate
         for (r = 0; r < RESETS; r = r + 1) begin : reset_tree
-            reset_copy copy (.clk(clk), .rst(rst), .rst_out(rsts[r]));
+            reg_copy copy (.clk(clk), .d(rst), .q(rsts[r]));
         end
     endgenerate
     wire rst_top = rsts[R_TOP];
@@ -232,7 +232,10 @@ module ccpu_top #(
     localparam integer SEGS = FIELDS * FRAME_PHOTOS;
     wire [4*SEGS-1:0] seg_out;
     wire [4*SEGS-1:0] seg_in = {4'd0, seg_out[4*SEGS-1:4]};  // nibble into segment e: 4e +: 4
-    wire              cap_shift;
+    // the read-out shift, each capture with its own registered copy (a hundred-odd flip-flops
+    // take it in each): reg_copy, in step with shift_reg below
+    wire              shift_d;
+    reg               shift_reg = 1'b0;  // CAPTURE: this slot takes a nibble off the chain
 
     genvar k;
     generate
@@ -244,6 +247,8 @@ module ccpu_top #(
             // the window accepts edges (the sequencer's switch-on guard)
             reg         cap_reset_reg = 1'b0;
             always @(posedge clk) cap_reset_reg <= rsts[R_CAP] || capture_clear;
+            wire        cap_shift;
+            reg_copy shift_copy (.clk(clk), .d(shift_d), .q(cap_shift));
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
                 .clk(clk), .rst(cap_reset_reg), .clear(1'b0),
                 .accept(capture_accept),
@@ -275,7 +280,7 @@ module ccpu_top #(
                 wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
                 always @(posedge clk) begin
                     if (rst_top) seg_reg <= {FW{1'b0}};
-                    else if (cap_shift) seg_reg <= shifted[FW+3:4];
+                    else if (shift_reg) seg_reg <= shifted[FW+3:4];
                 end
                 assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = seg_reg[3:0];
             end
@@ -368,7 +373,6 @@ module ccpu_top #(
     reg [7:0]       slot_ahead_reg = 8'd2;
     reg             shift_ahead_reg = 1'b0;
     assign slot_ahead = slot_ahead_reg;
-    reg             shift_reg = 1'b0;      // CAPTURE: this slot takes a nibble off the chain
     reg [3:0]       lo_reg = 4'd0;
     reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
     reg             done_reg = 1'b0;
@@ -376,7 +380,9 @@ module ccpu_top #(
     wire            queue_full;
 
     assign frame_done = done_reg;
-    assign cap_shift = shift_reg;
+    // shift_reg's next value: the slot's CAP_DATA bit in a CAPTURE, else zero (a STATUS starts
+    // from idle, where it is zero)
+    assign shift_d = w_cap_reg && shift_ahead_reg && !rst_top;
 
     wire [3:0] laser_nibble = {{(4-AI){1'b0}}, active};  // LASERS <= 16
     wire [3:0] nibble = shift_reg ? hdr_reg[3:0] : 4'd0;
@@ -552,7 +558,6 @@ module ccpu_top #(
             half_reg <= 1'b0;
             slot_ahead_reg <= go_cap_reg ? 8'd3 : 8'd2;
             shift_ahead_reg <= CAP_DATA[1];
-            shift_reg <= 1'b0;
         end
         if (w_cap_reg) begin
             half_reg <= ~half_reg;
@@ -560,10 +565,9 @@ module ccpu_top #(
             else lo_reg <= nibble;
             slot_ahead_reg <= slot_ahead_reg + 8'd1;
             shift_ahead_reg <= data_ahead_reg;
-            shift_reg <= shift_ahead_reg;
         end
         if (w_stat_reg) fidx_reg <= fidx_reg + 7'd1;
-        if (rst_top) shift_reg <= 1'b0;
+        shift_reg <= shift_d;
     end
 
     // ------------------------------------------------------------ frames out

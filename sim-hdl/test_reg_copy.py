@@ -1,4 +1,4 @@
-"""reset_copy: the reset a clock later, edge for edge."""
+"""reg_copy: its input a clock later, edge for edge."""
 
 from __future__ import annotations
 
@@ -12,19 +12,19 @@ from hdl_runner import run_bench
 
 @cocotb.test()
 async def the_copy_follows_a_clock_later(dut):
-    dut.rst.value = 0
+    dut.d.value = 0
     rng = random.Random(5)
     driven = []
     for _ in range(60):
         await FallingEdge(dut.clk)
         level = rng.getrandbits(1)
-        dut.rst.value = level
+        dut.d.value = level
         driven.append(level)
         await RisingEdge(dut.clk)
         await ReadOnly()
-        assert int(dut.rst_out.value) == driven[-1]
+        assert int(dut.q.value) == driven[-1]
 
 
 @pytest.mark.hdl
-def test_reset_copy():
-    run_bench("tb_reset_copy", ["reset_copy.v"], "test_reset_copy", {}, seed=17)
+def test_reg_copy():
+    run_bench("tb_reg_copy", ["reg_copy.v"], "test_reg_copy", {}, seed=17)
