@@ -48,8 +48,11 @@ module input_filter #(
     // is harmless, and comparing the widths themselves keeps the subtraction off this path)
     reg                limit_moved_reg = 1'b1;
 
-    wire [WIDTH-1:0] differs = sync_reg ^ level_reg;
-    wire [WIDTH-1:0] active = differs | (meta_reg ^ sync_reg);
+    // sync_reg ^ level_reg, kept in a register of its own (from the synchroniser and the
+    // accept, never from level_reg): the levels drive the decoders across the chip, and the
+    // filter's logic would otherwise wait for them to come back
+    reg  [WIDTH-1:0] differs_reg = {WIDTH{1'b0}};
+    wire [WIDTH-1:0] active = differs_reg | (meta_reg ^ sync_reg);
 
     reg [GROUPS-1:0] group_active;
     integer g, j;
@@ -59,6 +62,14 @@ module input_filter #(
             for (j = g * GROUP; j < (g + 1) * GROUP && j < WIDTH; j = j + 1)
                 group_active[g] = group_active[g] | active[j];
     end
+
+    // each bit's group flag, and the bits whose new level is accepted this clock
+    reg [WIDTH-1:0] work_bits;
+    integer b;
+    always @(*) begin
+        for (b = 0; b < WIDTH; b = b + 1) work_bits[b] = work_reg[b / GROUP];
+    end
+    wire [WIDTH-1:0] accept = work_bits & differs_reg & due_reg;
 
     assign level = level_reg;
     assign rise = rise_reg;
@@ -82,25 +93,28 @@ module input_filter #(
     end
 
     always @(posedge clk) begin
-        rise_reg <= {WIDTH{1'b0}};
-        fall_reg <= {WIDTH{1'b0}};
         if (rst) begin
             level_reg <= {WIDTH{1'b0}};
+            differs_reg <= meta_reg;  // the synchroniser's next value against level 0
+            rise_reg <= {WIDTH{1'b0}};
+            fall_reg <= {WIDTH{1'b0}};
             due_reg <= {WIDTH{limit_zero_reg}};
             for (i = 0; i < WIDTH; i = i + 1) held_mem[i] <= {FILTER_W{1'b0}};
-        end else if (work_reg != 0) begin  // (skips the loop in simulation)
-            for (i = 0; i < WIDTH; i = i + 1) if (work_reg[i / GROUP]) begin
-                if (!differs[i] || due_reg[i]) begin
-                    held_mem[i] <= {FILTER_W{1'b0}};
-                    due_reg[i] <= limit_zero_reg;
-                end else begin
-                    held_mem[i] <= held_mem[i] + 1'b1;
-                    due_reg[i] <= (held_mem[i] == limit_m1_reg);
-                end
-                if (differs[i] && due_reg[i]) begin
-                    level_reg[i] <= sync_reg[i];
-                    rise_reg[i] <= sync_reg[i];
-                    fall_reg[i] <= ~sync_reg[i];
+        end else begin
+            // an accepted bit differed, so its level flips to the synchroniser's
+            level_reg <= level_reg ^ accept;
+            differs_reg <= meta_reg ^ sync_reg ^ (differs_reg & ~accept);
+            rise_reg <= accept & sync_reg;
+            fall_reg <= accept & ~sync_reg;
+            if (work_reg != 0) begin  // (skips the loop in simulation)
+                for (i = 0; i < WIDTH; i = i + 1) if (work_bits[i]) begin
+                    if (!differs_reg[i] || due_reg[i]) begin
+                        held_mem[i] <= {FILTER_W{1'b0}};
+                        due_reg[i] <= limit_zero_reg;
+                    end else begin
+                        held_mem[i] <= held_mem[i] + 1'b1;
+                        due_reg[i] <= (held_mem[i] == limit_m1_reg);
+                    end
                 end
             end
         end
