@@ -32,9 +32,8 @@ module angle_counter #(
     reg [COUNTER_WIDTH-1:0] rev_count_reg = {COUNTER_WIDTH{1'b0}};
     reg                     zeroed_reg = 1'b0;
     reg                     rev_valid_reg = 1'b0;
-    reg [AGE_W-1:0]         age_reg = {AGE_W{1'b0}};
+    wire [AGE_W-1:0]        age_now;  // microsecond ticks since the beam-break, saturating
     reg                     stalled_reg = 1'b0;
-    reg                     age_full_reg = 1'b0;  // age_reg is all ones
 
     wire [COUNTER_WIDTH-1:0] delta = step ? (up ? {{COUNTER_WIDTH-1{1'b0}}, 1'b1}
                                                 : {COUNTER_WIDTH{1'b1}})
@@ -46,16 +45,22 @@ module angle_counter #(
     assign rev_valid = rev_valid_reg;
     assign stalled = stalled_reg;
 
-    // age >= timeout in two registered halves (a clock late), so no carry chain is 24 long
-    localparam integer HALF = AGE_W / 2;
-    reg age_hi_gt_reg = 1'b0;
-    reg age_hi_eq_reg = 1'b0;
-    reg age_lo_ge_reg = 1'b0;
+    // age >= timeout from registered tests on thirds of the bits (a clock late), so no carry
+    // chain is longer than a third and the verdict is two LUT levels from registers
+    localparam integer T = AGE_W / 3;  // the top third takes the rest
+    reg age_top_gt_reg = 1'b0;
+    reg age_top_eq_reg = 1'b0;
+    reg age_mid_gt_reg = 1'b0;
+    reg age_mid_eq_reg = 1'b0;
+    reg age_low_ge_reg = 1'b0;
     always @(posedge clk) begin
-        age_hi_gt_reg <= age_reg[AGE_W-1:HALF] > timeout_us[AGE_W-1:HALF];
-        age_hi_eq_reg <= age_reg[AGE_W-1:HALF] == timeout_us[AGE_W-1:HALF];
-        age_lo_ge_reg <= age_reg[HALF-1:0] >= timeout_us[HALF-1:0];
-        stalled_reg <= age_hi_gt_reg || (age_hi_eq_reg && age_lo_ge_reg);
+        age_top_gt_reg <= age_now[AGE_W-1:2*T] > timeout_us[AGE_W-1:2*T];
+        age_top_eq_reg <= age_now[AGE_W-1:2*T] == timeout_us[AGE_W-1:2*T];
+        age_mid_gt_reg <= age_now[2*T-1:T] > timeout_us[2*T-1:T];
+        age_mid_eq_reg <= age_now[2*T-1:T] == timeout_us[2*T-1:T];
+        age_low_ge_reg <= age_now[T-1:0] >= timeout_us[T-1:0];
+        stalled_reg <= age_top_gt_reg || (age_top_eq_reg && (age_mid_gt_reg
+                       || (age_mid_eq_reg && age_low_ge_reg)));
     end
 
     localparam integer NSEC = (COUNTER_WIDTH / SEC > 0) ? COUNTER_WIDTH / SEC : 1;
@@ -104,25 +109,44 @@ module angle_counter #(
         if (rst) begin
             zeroed_reg <= 1'b0;
             rev_valid_reg <= 1'b0;
-            age_reg <= {AGE_W{1'b0}};
         end else if (beam_rise) begin
             if (zeroed_reg) begin
                 rev_count_reg <= count_now;
                 rev_valid_reg <= 1'b1;
             end
             zeroed_reg <= 1'b1;
-            age_reg <= {AGE_W{1'b0}};
-        end else begin
-            if (tick_us && !age_full_reg) age_reg <= age_reg + 1'b1;
         end
     end
 
-    // age_reg is at its maximum: kept with each tick (the comparison is off the counter's
-    // enable) and cleared with the age
+    // The age counts microsecond ticks in two halves, the upper one stepping when the lower one
+    // is all ones; each half's "all ones" is kept in a register updated with the half, so the
+    // enables are one LUT from registers and no carry chain is longer than a half. Ticks are at
+    // least two clocks apart (the divider in ccpu_top), so the halves never step in a row.
+    localparam integer AH = AGE_W / 2;
+    reg  [AH-1:0]       age_lo_reg = {AH{1'b0}};
+    reg  [AGE_W-AH-1:0] age_hi_reg = {(AGE_W-AH){1'b0}};
+    reg                 lo_full_reg = 1'b0;
+    reg                 hi_full_reg = 1'b0;
+    wire                age_tick = tick_us && !(lo_full_reg && hi_full_reg);  // saturates
     always @(posedge clk) begin
-        if (rst || beam_rise) age_full_reg <= 1'b0;
-        else if (tick_us && !age_full_reg) age_full_reg <= (age_reg == {{(AGE_W-1){1'b1}}, 1'b0});
+        if (rst || beam_rise) begin
+            age_lo_reg <= {AH{1'b0}};
+            lo_full_reg <= 1'b0;
+        end else if (age_tick) begin
+            age_lo_reg <= age_lo_reg + 1'b1;
+            lo_full_reg <= (age_lo_reg == {{(AH-1){1'b1}}, 1'b0});
+        end
     end
+    always @(posedge clk) begin
+        if (rst || beam_rise) begin
+            age_hi_reg <= {(AGE_W-AH){1'b0}};
+            hi_full_reg <= 1'b0;
+        end else if (age_tick && lo_full_reg) begin
+            age_hi_reg <= age_hi_reg + 1'b1;
+            hi_full_reg <= (age_hi_reg == {{(AGE_W-AH-1){1'b1}}, 1'b0});
+        end
+    end
+    assign age_now = {age_hi_reg, age_lo_reg};
 
 endmodule
 

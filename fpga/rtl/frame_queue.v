@@ -39,8 +39,8 @@ module frame_queue #(
     reg [ADDR_W-1:0] rd_addr_reg = {ADDR_W{1'b0}};
     reg [6:0]        len_mem [0:SLOTS-1];
 
-    reg [SLOT_W:0]   wr_ptr_reg = {(SLOT_W+1){1'b0}};
-    reg [SLOT_W:0]   rd_ptr_reg = {(SLOT_W+1){1'b0}};
+    reg [SLOT_W-1:0] wr_ptr_reg = {SLOT_W{1'b0}};
+    reg [SLOT_W-1:0] rd_ptr_reg = {SLOT_W{1'b0}};
     reg [2:0]        rstate_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
     reg [7:0]        idx_reg = 8'd0;        // payload byte being sent (seq is byte 1)
     reg [7:0]        seq_reg = 8'd0;
@@ -48,8 +48,8 @@ module frame_queue #(
     reg              out_valid_reg = 1'b0;
     reg              out_last_reg = 1'b0;
 
-    wire [SLOT_W-1:0] wr_slot = wr_ptr_reg[SLOT_W-1:0];
-    wire [SLOT_W-1:0] rd_slot = rd_ptr_reg[SLOT_W-1:0];
+    wire [SLOT_W-1:0] wr_slot = wr_ptr_reg;
+    wire [SLOT_W-1:0] rd_slot = rd_ptr_reg;
     wire [7:0] idx_next = idx_reg + 8'd1;
     // byte k of the payload is slot byte k-1 for k >= 2 (seq is inserted at 1), so the address
     // fetched for byte idx_reg + 1 is idx_reg
@@ -57,22 +57,27 @@ module frame_queue #(
     reg        last_reg = 1'b0;  // idx_reg is the frame's last byte, known a clock before R_LOAD
     reg        at_seq_reg = 1'b0;  // idx_reg is the sequence number's place, likewise
 
-    // full, registered from the pointers' next values, so it is exact and off the writer's path;
-    // a frame read out frees a slot (a write cannot fill the queue in the same clock), which
-    // keeps the reader's ready chain out of the pointer arithmetic
-    reg             full_reg = 1'b0;
-    wire            wr_advance = wr_commit && !full_reg;
-    wire            rd_advance = (rstate_reg == R_NEXT) && out_last_reg;
-    wire [SLOT_W:0] wr_ptr_next = wr_ptr_reg + {{SLOT_W{1'b0}}, wr_advance};
-    always @(posedge clk)
-        full_reg <= !rst && !rd_advance && (wr_ptr_next - rd_ptr_reg == SLOTS[SLOT_W:0]);
-    assign full = full_reg;
+    // How many slots hold a frame, as a thermometer (bit k: more than k), so that full and
+    // waiting are single bits of it and each bit's next value is a shift from its neighbours:
+    // two LUT levels from registers, where a pointer difference was five. A frame read out
+    // frees its slot in the clock R_NEXT ends it (rd_done_reg, decided a clock ahead in R_SEND).
+    reg [SLOTS-1:0] used_reg = {SLOTS{1'b0}};
+    reg             rd_done_reg = 1'b0;   // R_NEXT of a frame's last byte
+    wire            full_now = used_reg[SLOTS-1];
+    wire            waiting = used_reg[0];
+    wire            wr_advance = wr_commit && !full_now;
+    wire            rd_advance = rd_done_reg;
+    wire [SLOT_W-1:0] wr_ptr_next = wr_advance ? wr_ptr_reg + 1'b1 : wr_ptr_reg;
+    wire            used_up = wr_advance && !rd_advance;
+    wire            used_down = rd_advance && !wr_advance;
+    always @(posedge clk) begin
+        if (rst) used_reg <= {SLOTS{1'b0}};
+        else if (used_up) used_reg <= {used_reg[SLOTS-2:0], 1'b1};
+        else if (used_down) used_reg <= {1'b0, used_reg[SLOTS-1:1]};
+    end
+    always @(posedge clk) rd_done_reg <= !rst && (rstate_reg == R_SEND) && out_ready && out_last_reg;
+    assign full = full_now;
 
-    // a committed frame is waiting (the pointers differ), registered the same way for the reader
-    reg             waiting_reg = 1'b0;
-    wire [SLOT_W:0] rd_ptr_inc = rd_ptr_reg + 1'b1;
-    always @(posedge clk)
-        waiting_reg <= !rst && (rd_advance ? wr_ptr_next != rd_ptr_inc : wr_ptr_next != rd_ptr_reg);
     assign out_data = out_data_reg;
     assign out_valid = out_valid_reg;
     assign out_last = out_last_reg;
@@ -88,7 +93,7 @@ module frame_queue #(
 
     always @(posedge clk) begin
         if (rst) begin
-            wr_ptr_reg <= {(SLOT_W+1){1'b0}};
+            wr_ptr_reg <= {SLOT_W{1'b0}};
         end else begin
             wr_ptr_reg <= wr_ptr_next;
         end
@@ -98,7 +103,7 @@ module frame_queue #(
     // registers' enables
     always @(posedge clk) begin
         case (rstate_reg)
-            R_IDLE: if (waiting_reg) begin
+            R_IDLE: if (waiting) begin
                 idx_reg <= 8'd0;
                 rd_addr_reg <= {rd_slot, 7'd0};
                 len_reg <= len_mem[rd_slot];
@@ -133,7 +138,7 @@ module frame_queue #(
             default: rstate_reg <= R_IDLE;
         endcase
         if (rst) begin
-            rd_ptr_reg <= {(SLOT_W+1){1'b0}};
+            rd_ptr_reg <= {SLOT_W{1'b0}};
             rstate_reg <= R_IDLE;
             out_valid_reg <= 1'b0;
             seq_reg <= 8'd0;
