@@ -119,29 +119,36 @@ module angle_counter #(
     end
 
     // The age counts microsecond ticks in two halves, the upper one stepping when the lower one
-    // is all ones; each half's "all ones" is kept in a register updated with the half, so the
-    // enables are one LUT from registers and no carry chain is longer than a half. Ticks are at
-    // least two clocks apart (the divider in ccpu_top), so the halves never step in a row.
+    // is all ones; each half's "all ones" is kept in a register updated with the half, and
+    // whether each half may step at the next tick is registered from them, so the enables are
+    // one LUT from registers and no carry chain is longer than a half. Ticks are at least two
+    // clocks apart (the divider in ccpu_top), so those registers have settled at every tick.
     localparam integer AH = AGE_W / 2;
     reg  [AH-1:0]       age_lo_reg = {AH{1'b0}};
     reg  [AGE_W-AH-1:0] age_hi_reg = {(AGE_W-AH){1'b0}};
     reg                 lo_full_reg = 1'b0;
     reg                 hi_full_reg = 1'b0;
-    wire                age_tick = tick_us && !(lo_full_reg && hi_full_reg);  // saturates
+    reg                 lo_may_reg = 1'b0;   // the age is below its maximum
+    reg                 hi_may_reg = 1'b0;   // the lower half carries at the next tick
+    wire                restart = rst || beam_rise;
     always @(posedge clk) begin
-        if (rst || beam_rise) begin
+        lo_may_reg <= !restart && !(lo_full_reg && hi_full_reg);  // saturates
+        hi_may_reg <= !restart && lo_full_reg && !hi_full_reg;
+    end
+    always @(posedge clk) begin
+        if (restart) begin
             age_lo_reg <= {AH{1'b0}};
             lo_full_reg <= 1'b0;
-        end else if (age_tick) begin
+        end else if (tick_us && lo_may_reg) begin
             age_lo_reg <= age_lo_reg + 1'b1;
             lo_full_reg <= (age_lo_reg == {{(AH-1){1'b1}}, 1'b0});
         end
     end
     always @(posedge clk) begin
-        if (rst || beam_rise) begin
+        if (restart) begin
             age_hi_reg <= {(AGE_W-AH){1'b0}};
             hi_full_reg <= 1'b0;
-        end else if (age_tick && lo_full_reg) begin
+        end else if (tick_us && hi_may_reg) begin
             age_hi_reg <= age_hi_reg + 1'b1;
             hi_full_reg <= (age_hi_reg == {{(AGE_W-AH-1){1'b1}}, 1'b0});
         end

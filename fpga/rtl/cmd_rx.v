@@ -70,10 +70,24 @@ module cmd_rx #(
 
     `include "frame_crc.vh"
 
-    wire is_end = rx_data == SLIP_END;
-    wire is_esc = rx_data == SLIP_ESC;
-    wire [7:0] unstuffed = (rx_data == SLIP_ESC_END) ? SLIP_END : SLIP_ESC;
-    wire bad_escape = esc_reg && (is_end || (rx_data != SLIP_ESC_END && rx_data != SLIP_ESC_ESC));
+    // rx_data holds each byte until the next one (uart_rx's data register), so its SLIP codes
+    // are compared into registers first and the byte is classified from them a clock later
+    reg rx_valid_q = 1'b0;
+    reg code_end_q = 1'b0;
+    reg code_esc_q = 1'b0;
+    reg code_esc_end_q = 1'b0;
+    reg code_esc_esc_q = 1'b0;
+    always @(posedge clk) begin
+        rx_valid_q <= rx_valid;
+        code_end_q <= (rx_data == SLIP_END);
+        code_esc_q <= (rx_data == SLIP_ESC);
+        code_esc_end_q <= (rx_data == SLIP_ESC_END);
+        code_esc_esc_q <= (rx_data == SLIP_ESC_ESC);
+    end
+    wire is_end = code_end_q;
+    wire is_esc = code_esc_q;
+    wire [7:0] unstuffed = code_esc_end_q ? SLIP_END : SLIP_ESC;
+    wire bad_escape = esc_reg && (is_end || (!code_esc_end_q && !code_esc_esc_q));
     wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
 
     // each received byte is classified into registers first (bytes are a UART byte time apart,
@@ -87,9 +101,9 @@ module cmd_rx #(
     reg       in_bad_end_q = 1'b0;    // ESC then END
     wire      in_data = !(is_end && !esc_reg) && !(is_esc && !esc_reg);
     always @(posedge clk) begin
-        in_valid_q <= rx_valid;
+        in_valid_q <= rx_valid_q;
         in_byte_q <= byte_in;
-        in_data_q <= rx_valid && in_data && !bad_escape;
+        in_data_q <= rx_valid_q && in_data && !bad_escape;
         in_end_q <= is_end && !esc_reg;
         in_esc_q <= is_esc && !esc_reg;
         in_bad_q <= bad_escape;
@@ -120,6 +134,7 @@ module cmd_rx #(
     reg              mode_in_range_reg = 1'b0;
     reg [LASERS-1:0] win_laser_reg = {LASERS{1'b0}};  // one-hot: the window's laser
     reg              timeout_over_reg = 1'b0;         // beyond the age counter: saturate
+    reg              type_ok_reg = 1'b0;              // a known command, its values in range
     integer l;
     always @(posedge clk) begin
         crc_zero_reg <= (crc_reg == 16'h0000);
@@ -130,6 +145,8 @@ module cmd_rx #(
         mode_in_range_reg <= (b0 <= CCPU_MODE_TRACKING);
         for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (b0 == l[7:0]);
         timeout_over_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
+        type_ok_reg <= type_status_reg || (type_mode_reg && mode_in_range_reg)
+                       || (type_window_reg && win_laser_reg != 0) || type_config_reg;
     end
 
     // A frame is decided in two registered steps after its END is classified: first what it
@@ -140,6 +157,7 @@ module cmd_rx #(
     reg              is_mode_reg = 1'b0;    // command, in its apply clock
     reg              is_config_reg = 1'b0;
     reg [LASERS-1:0] is_window_reg = {LASERS{1'b0}};  // per laser
+    reg              accepted_reg = 1'b0;   // any of them: the frame is applied
 
     // every command is at least type, seq and crc, so a command length implies 4 bytes or more
     wire good = decide_reg && !bad_reg && crc_zero_reg;
@@ -149,9 +167,8 @@ module cmd_rx #(
         is_mode_reg <= good && type_mode_reg && mode_in_range_reg;
         is_config_reg <= good && type_config_reg;
         is_window_reg <= (good && type_window_reg) ? win_laser_reg : {LASERS{1'b0}};
+        accepted_reg <= good && type_ok_reg;
     end
-
-    wire accepted = is_status_reg || is_mode_reg || (is_window_reg != 0) || is_config_reg;
 
     // the buffer, written through the one-hot index classified with the byte
     integer k;
@@ -172,10 +189,12 @@ module cmd_rx #(
     end
 
     always @(posedge clk) begin
-        status_req_reg <= 1'b0;
-        ok_reg <= 1'b0;
+        // the verdicts are strobes in the apply clock, so the outputs take them directly
+        status_req_reg <= is_status_reg;
+        ok_reg <= accepted_reg;
         err_reg <= 1'b0;
         decide_reg <= 1'b0;
+        if (accepted_reg) seq_reg <= f_seq;
         // each register's enable is its own command's verdict (a strobe in the apply clock)
         if (is_mode_reg) mode_reg <= b0;
         if (is_config_reg) begin
@@ -185,13 +204,7 @@ module cmd_rx #(
         end
         if (apply_reg) begin
             // the frame decided last clock: apply it or refuse it, then start afresh
-            if (accepted) begin
-                ok_reg <= 1'b1;
-                seq_reg <= f_seq;
-                status_req_reg <= is_status_reg;
-            end else begin
-                err_reg <= 1'b1;
-            end
+            if (!accepted_reg) err_reg <= 1'b1;
             n_reg <= N_NONE;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;

@@ -13,12 +13,12 @@
 // and the machine moves on: no state waits without a bound.
 // For timing, every per-motor input is looked at through a register that follows active_reg a
 // clock behind (S_SEL waits for it after active_reg changes), the mode is decoded into
-// registers, window edges are registered equality tests, and the window and drain counters
-// count down to -1 so that their end is a sign bit, not a comparison.
+// registers, window edges are registered equality tests, the window counter keeps a registered
+// zero flag per section, and the drain counter counts down to -1 so that its end is a sign bit.
 // Photodiode edges are taken only once the laser has been on for SWITCH_ON_CLOCKS (longer than
 // the input path's latency): a pulse already crossing the photodiode when the laser switches on
 // would start at the switch-on, not at the beam's edge. An acquisition window counts its
-// revolution from then, so a pulse cut by the switch-on comes round again before it closes.
+// revolution in the steps the captures accept, so a pulse cut by the switch-on comes round again before it closes.
 module laser_sequencer #(
     parameter integer LASERS = 3,
     parameter integer COUNTER_WIDTH = 32,
@@ -86,8 +86,6 @@ module laser_sequencer #(
     reg              tracking_reg = 1'b0;     // the current window is a tracking window
     reg [7:0]        flags_reg = 8'd0;
     reg [W-1:0]      start_count_reg = {W{1'b0}};
-    wire [W:0]       remaining_reg;              // acquisition: steps left - 1, sign bit
-    reg              primed_reg = 1'b0;          // the window's first clock took the - 1
     reg              missing_reg = 1'b0;         // tracking: report a window that never came
     reg [DW-1:0]     drain_reg = {DW{1'b0}};     // steps of extension left - 1, sign bit
     reg [GW-1:0]     guard_reg = {GW{1'b0}};     // switch-on clocks left - 1, sign bit
@@ -188,27 +186,28 @@ module laser_sequencer #(
         end
     endgenerate
 
-    // Acquisition window length: loaded in S_PICK with the revolution, less one in the first
-    // clock of S_ON (the switch-on, when no step counts), then less one a step; it turns
-    // negative at the revolution's last step. Down-counted in sections of 16 bits, each taking
-    // the borrow when every bit below it is zero, so no carry chain is longer than 17 bits.
-    localparam integer RW = W + 1;
+    // Acquisition window length: loaded in S_PICK with the revolution, then less one for every
+    // step the captures accept (accept_reg: from a clock after the switch-on until a clock
+    // after S_ON, a register, so the counter's enable is one LUT from registers); the window
+    // ends when it reaches zero. Down-counted in sections of 16 bits, each taking the borrow
+    // when every bit below it is zero, so no carry chain is longer than 16 bits.
     localparam integer SEC = 16;
     wire [W-1:0] window_len = act_rev_valid_reg ? act_rev_reg : COUNTS_PER_REV[W-1:0];
     wire         rem_load = (state_reg == S_PICK);
-    wire         rem_dec = (state_reg == S_ON) && (listening ? act_step_reg : !primed_reg);
-    localparam integer NSEC = (RW / SEC > 0) ? RW / SEC : 1;
-    wire [RW-1:0] rem_load_value = {1'b0, window_len};
-    // each section's "is zero", kept in a register updated with the section (exact, and the
-    // borrow into the section above is one LUT from registers)
-    /* verilator lint_off UNUSEDSIGNAL */
-    wire [NSEC-1:0] sec_zero;  // the top section's is not needed (yosys drops it)
-    /* verilator lint_on UNUSEDSIGNAL */
+    // accept_reg && act_step_reg, in a register of its own (the captures' accept keeps its
+    // fan-out to itself)
+    reg          rem_dec_reg = 1'b0;
+    always @(posedge clk) rem_dec_reg <= (state_reg == S_ON) && listening && steps[active_reg];
+    wire         rem_dec = rem_dec_reg;
+    localparam integer NSEC = (W / SEC > 0) ? W / SEC : 1;
+    // each section's "is zero", kept in a register updated with the section (exact, so the
+    // borrow into the section above and the window's end are one LUT from registers)
+    wire [NSEC-1:0] sec_zero;
     genvar i;
     generate
         for (i = 0; i < NSEC; i = i + 1) begin : remaining
             localparam integer LO = i * SEC;
-            localparam integer SW = (i == NSEC - 1) ? RW - LO : SEC;  // the top takes the rest
+            localparam integer SW = (i == NSEC - 1) ? W - LO : SEC;  // the top takes the rest
             reg [SW-1:0] sec_reg = {SW{1'b0}};
             reg          zero_reg = 1'b1;
             wire         borrow_in;
@@ -219,17 +218,17 @@ module laser_sequencer #(
             end
             always @(posedge clk) begin
                 if (rem_load) begin
-                    sec_reg <= rem_load_value[LO +: SW];
-                    zero_reg <= (rem_load_value[LO +: SW] == {SW{1'b0}});
+                    sec_reg <= window_len[LO +: SW];
+                    zero_reg <= (window_len[LO +: SW] == {SW{1'b0}});
                 end else if (rem_dec && borrow_in) begin
                     sec_reg <= sec_reg - 1'b1;
                     zero_reg <= (sec_reg == {{(SW-1){1'b0}}, 1'b1});
                 end
             end
-            assign remaining_reg[LO +: SW] = sec_reg;
             assign sec_zero[i] = zero_reg;
         end
     endgenerate
+    wire window_done = &sec_zero;  // acquisition: the revolution's last step has been counted
 
     // lowest-numbered laser whose window is open now, and one whose window never came;
     // registered (a clock late) to keep the priority logic off the state machine's path
@@ -308,7 +307,6 @@ module laser_sequencer #(
             S_PICK: begin
                 flags_reg <= 8'd0;
                 start_count_reg <= act_count_reg;
-                primed_reg <= 1'b0;
                 // the switch-on first: its condition is one registered flag (act_go_reg)
                 if (mode_acq_reg && act_go_reg) begin
                     clear_reg <= 1'b1;
@@ -356,14 +354,12 @@ module laser_sequencer #(
                 end
             end
             S_ON: begin
-                primed_reg <= 1'b1;
                 if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                 drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
                 if (act_stalled_reg) begin
                     flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     state_reg <= S_DRAIN;
-                end else if (tracking_reg ? !act_in_window_reg
-                                          : (primed_reg && remaining_reg[W])) begin
+                end else if (tracking_reg ? !act_in_window_reg : window_done) begin
                     state_reg <= S_DRAIN;
                 end
             end

@@ -28,6 +28,8 @@ module uart_rx #(
     reg [7:0]       shift_reg = 8'd0;
     reg [7:0]       data_reg = 8'd0;
     reg             valid_reg = 1'b0;
+    // div_reg is 0, registered with each count so that the wide test is off the enables
+    reg             div_zero_reg = 1'b0;
     reg             ferr_reg = 1'b0;
 
     assign data = data_reg;
@@ -48,11 +50,14 @@ module uart_rx #(
             if (!line_reg) begin
                 bit_reg <= 4'd1;
                 div_reg <= HALF_BIT;
+                div_zero_reg <= (HALF_BIT == 0);
             end
-        end else if (div_reg != 0) begin
+        end else if (!div_zero_reg) begin
             div_reg <= div_reg - 1'b1;
+            div_zero_reg <= (div_reg == 1);
         end else begin
             div_reg <= FULL_BIT;
+            div_zero_reg <= (FULL_BIT == 0);
             if (bit_reg == 4'd1) begin
                 bit_reg <= line_reg ? 4'd0 : 4'd2;  // a glitch, not a start bit
             end else if (bit_reg == 4'd10) begin

@@ -28,6 +28,10 @@ module uart_tx #(
     reg [8:0]       shift_reg = 9'h1FF;  // {stop, data[7:0]}: the next bits, LSB first
     reg             txd_reg = 1'b1;
     reg             idle_reg = 1'b1;     // bits_reg == 0, registered for the ready chain
+    // div_reg is 0 (the bit's last clock), registered with each count so that the wide test is
+    // off the counter's and the shift register's enables
+    localparam      BIT_IS_ONE_CLOCK = (DIVIDER == 1);
+    reg             bit_end_reg = 1'b0;
 
     assign in_ready = idle_reg;
     assign txd = txd_reg;
@@ -38,6 +42,7 @@ module uart_tx #(
             bits_reg <= 4'd0;
             idle_reg <= 1'b1;
             div_reg <= 0;
+            bit_end_reg <= 1'b0;
             txd_reg <= 1'b1;
         end else if (idle_reg) begin
             if (in_valid) begin
@@ -45,12 +50,15 @@ module uart_tx #(
                 bits_reg <= 4'd10;
                 idle_reg <= 1'b0;
                 div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
+                bit_end_reg <= BIT_IS_ONE_CLOCK;
                 txd_reg <= 1'b0;
             end
-        end else if (div_reg != 0) begin
+        end else if (!bit_end_reg) begin
             div_reg <= div_reg - 1'b1;
+            bit_end_reg <= (div_reg == 1);
         end else begin
             div_reg <= DIVIDER[DIV_W-1:0] - 1'b1;
+            bit_end_reg <= BIT_IS_ONE_CLOCK;
             bits_reg <= bits_reg - 4'd1;
             idle_reg <= (bits_reg == 4'd1);
             shift_reg <= {1'b1, shift_reg[8:1]};
