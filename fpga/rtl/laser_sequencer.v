@@ -79,6 +79,9 @@ module laser_sequencer #(
     localparam integer GW = $clog2(SWITCH_ON_CLOCKS) + 1;
 
     reg [3:0]        state_reg;  // no initial value: reset sets it, and yosys then recodes the FSM
+    // state_reg == S_ON, kept beside it: the switch-on wait, the accept and the window counter
+    // look at one flip-flop instead of a decoded state
+    reg              on_reg = 1'b0;
     reg [AI-1:0]     active_reg = {AI{1'b0}};
     reg [LASERS-1:0] laser_en_reg = {LASERS{1'b0}};
     reg              clear_reg = 1'b0;
@@ -129,14 +132,14 @@ module laser_sequencer #(
     // the switch-on wait counts down in S_ON and is reloaded in every other state, so it is full
     // when S_ON begins and its enable is a single LUT
     always @(posedge clk) begin
-        if (state_reg != S_ON) guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
+        if (!on_reg) guard_reg <= SWITCH_ON_CLOCKS[GW-1:0] - 1'b1;
         else if (!listening) guard_reg <= guard_reg - 1'b1;
     end
 
     assign capture_clear = clear_reg;
     // registered for the captures' sake (their enables are far away): a clock late at both ends
     reg accept_reg = 1'b0;
-    always @(posedge clk) accept_reg <= (state_reg == S_ON) && listening;
+    always @(posedge clk) accept_reg <= on_reg && listening;
     assign capture_accept = accept_reg;
     assign frame_start = start_reg;
     assign flags = flags_reg;
@@ -145,7 +148,7 @@ module laser_sequencer #(
 
     // the active laser is on through ON and DRAIN: registered from the state, so it follows a
     // clock behind (on for the same clocks; the switch-on wait covers the delay)
-    wire laser_state = (state_reg == S_ON) || (state_reg == S_DRAIN);
+    wire laser_state = on_reg || (state_reg == S_DRAIN);
     always @(posedge clk) begin
         if (rst || !laser_state) laser_en_reg <= {LASERS{1'b0}};
         else laser_en_reg <= {{(LASERS-1){1'b0}}, 1'b1} << active_reg;
@@ -197,7 +200,7 @@ module laser_sequencer #(
     // accept_reg && act_step_reg, in a register of its own (the captures' accept keeps its
     // fan-out to itself)
     reg          rem_dec_reg = 1'b0;
-    always @(posedge clk) rem_dec_reg <= (state_reg == S_ON) && listening && steps[active_reg];
+    always @(posedge clk) rem_dec_reg <= on_reg && listening && steps[active_reg];
     wire         rem_dec = rem_dec_reg;
     localparam integer NSEC = (W / SEC > 0) ? W / SEC : 1;
     // each section's "is zero", kept in a register updated with the section (exact, so the
@@ -311,6 +314,7 @@ module laser_sequencer #(
                 if (mode_acq_reg && act_go_reg) begin
                     clear_reg <= 1'b1;
                     state_reg <= S_ON;
+                    on_reg <= 1'b1;
                 end else if (!mode_acq_reg) begin
                     state_reg <= S_IDLE;
                 end else if (act_masked_reg) begin
@@ -351,6 +355,7 @@ module laser_sequencer #(
                     state_reg <= S_OFF;
                 end else begin
                     state_reg <= S_ON;
+                    on_reg <= 1'b1;
                 end
             end
             S_ON: begin
@@ -359,8 +364,10 @@ module laser_sequencer #(
                 if (act_stalled_reg) begin
                     flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     state_reg <= S_DRAIN;
+                    on_reg <= 1'b0;
                 end else if (tracking_reg ? !act_in_window_reg : window_done) begin
                     state_reg <= S_DRAIN;
+                    on_reg <= 1'b0;
                 end
             end
             S_DRAIN: begin
@@ -382,11 +389,15 @@ module laser_sequencer #(
             S_WRITE: begin
                 if (frame_done) state_reg <= tracking_reg ? S_WATCH : S_NEXT;
             end
-            default: state_reg <= S_IDLE;
+            default: begin
+                state_reg <= S_IDLE;
+                on_reg <= 1'b0;
+            end
         endcase
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
             state_reg <= S_IDLE;
+            on_reg <= 1'b0;
             active_reg <= {AI{1'b0}};
         end
     end
