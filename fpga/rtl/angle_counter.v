@@ -5,9 +5,10 @@
 // beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
 // ticks; a motor without a beam-break for timeout_us is reported as stalled.
-// The count is kept in sections of SEC (16) bits: a section steps when every bit below it carries
-// (all ones counting up, all zeros counting down), kept in flags updated with each step, so no
-// carry chain is longer than SEC bits (a 32-bit chain alone is too slow for the 48 MHz build).
+// The count is kept in sections of SEC (8) bits: a section steps when every section below it
+// carries (all ones counting up, all zeros counting down), kept in flags updated with each
+// section, so no carry chain is longer than SEC bits (a long chain is the slowest path of the
+// 48 MHz build).
 module angle_counter #(
     parameter integer COUNTER_WIDTH = 32,
     parameter integer AGE_W = 24
@@ -63,45 +64,56 @@ module angle_counter #(
                        || (age_mid_eq_reg && age_low_ge_reg)));
     end
 
-    localparam integer NSEC = (COUNTER_WIDTH / SEC > 0) ? COUNTER_WIDTH / SEC : 1;
+    localparam integer NSEC = (COUNTER_WIDTH + SEC - 1) / SEC;
+    // each section is all ones / all zeros, kept in registers updated with the section, so a
+    // section's carry in is one LUT from registers: every section below it all ones (a step up)
+    // or all zeros (a step down). (The top section's flags are not needed: yosys drops them.)
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [NSEC-1:0] all_ones;
+    wire [NSEC-1:0] all_zeros;
+    /* verilator lint_on UNUSEDSIGNAL */
     genvar i;
     generate
         for (i = 0; i < NSEC; i = i + 1) begin : section
             localparam integer LO = i * SEC;
             localparam integer SW = (i == NSEC - 1) ? COUNTER_WIDTH - LO : SEC;  // top: the rest
             reg [SW-1:0]  sec_reg = {SW{1'b0}};
+            reg           ones_reg = 1'b0;
+            reg           zeros_reg = 1'b1;
             wire [SW-1:0] inc = up ? {{(SW-1){1'b0}}, 1'b1} : {SW{1'b1}};
             wire          carry_in;
             if (i == 0) begin : lowest
                 assign carry_in = 1'b1;
             end else begin : upper
-                // whether the bits below are all ones / all zeros, kept in registers from the
-                // step being counted (so the decision is one LUT from registers)
-                // (after a step up the bits below are all ones if they were 1..10, and all zeros if
-                // they were all ones; after a step down, all ones from 0..00 and all zeros from
-                // 0..01: bits 1 and up decide alike, bit 0 tells which, and no LUT sees them all)
-                wire [LO-1:0] below = count_now[LO-1:0];
-                wire          upper_match = up ? &below[LO-1:1] : ~|below[LO-1:1];
-                reg           ones_reg = 1'b0;
-                reg           zeros_reg = 1'b1;
-                always @(posedge clk) begin
-                    if (rst || beam_rise) begin
-                        ones_reg <= step && !up && !rst;  // the count restarts at delta
-                        zeros_reg <= !step || rst;
-                    end else if (step) begin
-                        ones_reg <= upper_match && !below[0];
-                        zeros_reg <= upper_match && below[0];
-                    end
-                end
-                assign carry_in = up ? ones_reg : zeros_reg;
+                assign carry_in = up ? &all_ones[i-1:0] : &all_zeros[i-1:0];
             end
+            // after a step up the section is all ones if it was 1..10 and all zeros if it was all
+            // ones; after a step down, all ones from 0..00 and all zeros from 0..01: bits 1 and up
+            // decide alike and bit 0 tells which
+            // in two halves, bit 0 with the lower one, so each flag is three LUT levels deep
+            localparam integer MH = SW / 2;
+            wire          match_hi = up ? &sec_reg[SW-1:MH] : ~|sec_reg[SW-1:MH];
+            wire          match_lo = up ? &sec_reg[MH-1:1] : ~|sec_reg[MH-1:1];
+            wire          ones_lo = match_lo && !sec_reg[0];
+            wire          zeros_lo = match_lo && sec_reg[0];
             always @(posedge clk) begin
                 if (rst) sec_reg <= {SW{1'b0}};
                 // a step in the same clock counts after the reset: the beam-break comes first
                 else if (beam_rise) sec_reg <= delta[LO +: SW];
                 else if (step && carry_in) sec_reg <= sec_reg + inc;
             end
+            always @(posedge clk) begin
+                if (rst || beam_rise) begin
+                    ones_reg <= step && !up && !rst;                  // -1
+                    zeros_reg <= !step || (i != 0 && up) || rst;      // 0, or +1 above section 0
+                end else if (step && carry_in) begin
+                    ones_reg <= match_hi && ones_lo;
+                    zeros_reg <= match_hi && zeros_lo;
+                end
+            end
             assign count_now[LO +: SW] = sec_reg;
+            assign all_ones[i] = ones_reg;
+            assign all_zeros[i] = zeros_reg;
         end
     endgenerate
 

@@ -233,6 +233,17 @@ module laser_sequencer #(
     endgenerate
     wire window_done = &sec_zero;  // acquisition: the revolution's last step has been counted
 
+    // S_ON's end, decided a clock ahead into registers (the laser stays on a clock longer): the
+    // motor stalled, the tracking window closed or the acquisition revolution is counted.
+    // Looked at only from S_ON's second clock, so a value left from before S_ON never counts.
+    reg on_end_reg = 1'b0;
+    reg on_stall_reg = 1'b0;
+    always @(posedge clk) begin
+        on_stall_reg <= on_reg && act_stalled_reg;
+        on_end_reg <= on_reg && (act_stalled_reg || (tracking_reg ? !act_in_window_reg
+                                                                  : window_done));
+    end
+
     // lowest-numbered laser whose window is open now, and one whose window never came;
     // registered (a clock late) to keep the priority logic off the state machine's path
     reg          open_found = 1'b0;
@@ -361,11 +372,8 @@ module laser_sequencer #(
             S_ON: begin
                 if (act_illegal_reg) flags_reg[CCPU_CAPTURE_FLAG_ILLEGAL[2:0]] <= 1'b1;
                 drain_reg <= DRAIN_STEPS[DW-1:0] - 1'b1;
-                if (act_stalled_reg) begin
-                    flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
-                    state_reg <= S_DRAIN;
-                    on_reg <= 1'b0;
-                end else if (tracking_reg ? !act_in_window_reg : window_done) begin
+                if (on_end_reg) begin
+                    if (on_stall_reg) flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     state_reg <= S_DRAIN;
                     on_reg <= 1'b0;
                 end
