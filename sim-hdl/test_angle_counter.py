@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import random
+
 import cocotb
 import pytest
 from bench_util import reset
-from cocotb.triggers import ClockCycles, FallingEdge
+from cocotb.triggers import ClockCycles, FallingEdge, ReadOnly, RisingEdge
 from hdl_runner import run_bench
 
 
@@ -71,6 +73,54 @@ async def counts_down_and_wraps(dut):
     assert int(dut.count.value) == 0
 
 
+async def random_walk(dut, rng: random.Random, model: int, centre: int, clocks: int, beams: bool):
+    """Step on most clocks, turning at random near `centre` (and heading back to it when
+    further than 40 steps away), with random beam-breaks if `beams`: the count is checked
+    against the model on every clock. Returns the model's count."""
+    width = int(dut.COUNTER_WIDTH.value)
+    mask = (1 << width) - 1
+    for _ in range(clocks):
+        await FallingEdge(dut.clk)
+        offset = ((model - centre + (1 << (width - 1))) & mask) - (1 << (width - 1))
+        step = int(rng.random() < 0.9)
+        up = int(rng.random() < 0.5) if abs(offset) < 40 else int(offset < 0)
+        beam = int(beams and rng.random() < 0.01)
+        dut.step.value = step
+        dut.up.value = up
+        dut.beam_rise.value = beam
+        delta = (1 if up else -1) if step else 0
+        model = (delta if beam else model + delta) & mask
+        await RisingEdge(dut.clk)
+        await ReadOnly()
+        assert int(dut.count.value) == model
+    await FallingEdge(dut.clk)
+    dut.step.value = 0
+    dut.beam_rise.value = 0
+    return model
+
+
+@cocotb.test()
+async def steps_on_consecutive_clocks_stay_exact_across_sections(dut):
+    """Steps on consecutive clocks, turning at random, around zero (where every section
+    carries or borrows, with beam-breaks restarting the count) and around the first section
+    boundary: the count is exact on every clock."""
+    await reset(dut)
+    rng = random.Random(5)
+    model = await random_walk(dut, rng, 0, 0, 2000, beams=True)
+    width = int(dut.COUNTER_WIDTH.value)
+    if width > 16:
+        await FallingEdge(dut.clk)
+        dut.beam_rise.value = 1  # restart, then straight up to just below 2^16
+        await FallingEdge(dut.clk)
+        dut.beam_rise.value = 0
+        dut.up.value = 1
+        dut.step.value = 1
+        await ClockCycles(dut.clk, (1 << 16) - 30, rising=False)
+        dut.step.value = 0
+        model = (1 << 16) - 30
+        await random_walk(dut, rng, model, 1 << 16, 1000, beams=False)
+
+
 @cocotb.test()
 async def no_beam_break_within_the_timeout_is_a_stall(dut):
     tb = TB(dut)
@@ -111,6 +161,24 @@ async def the_age_saturates_instead_of_wrapping(dut):
         await tb.pulse("tick_us")
         await ClockCycles(dut.clk, 3)
         assert int(dut.stalled.value) == 1
+
+
+@cocotb.skipif(not short_age(), reason="every timeout: only with a short age")
+@cocotb.test()
+async def every_timeout_is_met_exactly(dut):
+    """The stall comparison is split into registered parts: each timeout is met at its tick."""
+    tb = TB(dut)
+    await reset(dut)
+    for timeout in range(1, 1 << int(dut.AGE_W.value)):
+        dut.timeout_us.value = timeout
+        await tb.pulse("beam_rise")
+        for _ in range(timeout - 1):
+            await tb.pulse("tick_us")
+        await ClockCycles(dut.clk, 3)
+        assert int(dut.stalled.value) == 0, timeout
+        await tb.pulse("tick_us")
+        await ClockCycles(dut.clk, 3)
+        assert int(dut.stalled.value) == 1, timeout
 
 
 @pytest.mark.hdl
