@@ -5,9 +5,10 @@
 // beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
 // ticks; a motor without a beam-break for timeout_us is reported as stalled.
-// The count is kept in sections of SEC (16) bits: a section steps when every bit below it carries
-// (all ones counting up, all zeros counting down), kept in flags updated with each step, so no
-// carry chain is longer than SEC bits (a 32-bit chain alone is too slow for the 48 MHz build).
+// The count is kept in sections of SEC (8) bits: a section steps when every section below it
+// carries (all ones counting up, all zeros counting down), kept in flags updated with each
+// section, so no carry chain is longer than SEC bits (a long chain is the slowest path of the
+// 48 MHz build).
 module angle_counter #(
     parameter integer COUNTER_WIDTH = 32,
     parameter integer AGE_W = 24
@@ -32,9 +33,8 @@ module angle_counter #(
     reg [COUNTER_WIDTH-1:0] rev_count_reg = {COUNTER_WIDTH{1'b0}};
     reg                     zeroed_reg = 1'b0;
     reg                     rev_valid_reg = 1'b0;
-    reg [AGE_W-1:0]         age_reg = {AGE_W{1'b0}};
+    wire [AGE_W-1:0]        age_now;  // microsecond ticks since the beam-break, saturating
     reg                     stalled_reg = 1'b0;
-    reg                     age_full_reg = 1'b0;  // age_reg is all ones
 
     wire [COUNTER_WIDTH-1:0] delta = step ? (up ? {{COUNTER_WIDTH-1{1'b0}}, 1'b1}
                                                 : {COUNTER_WIDTH{1'b1}})
@@ -46,57 +46,74 @@ module angle_counter #(
     assign rev_valid = rev_valid_reg;
     assign stalled = stalled_reg;
 
-    // age >= timeout in two registered halves (a clock late), so no carry chain is 24 long
-    localparam integer HALF = AGE_W / 2;
-    reg age_hi_gt_reg = 1'b0;
-    reg age_hi_eq_reg = 1'b0;
-    reg age_lo_ge_reg = 1'b0;
+    // age >= timeout from registered tests on thirds of the bits (a clock late), so no carry
+    // chain is longer than a third and the verdict is two LUT levels from registers
+    localparam integer T = AGE_W / 3;  // the top third takes the rest
+    reg age_top_gt_reg = 1'b0;
+    reg age_top_eq_reg = 1'b0;
+    reg age_mid_gt_reg = 1'b0;
+    reg age_mid_eq_reg = 1'b0;
+    reg age_low_ge_reg = 1'b0;
     always @(posedge clk) begin
-        age_hi_gt_reg <= age_reg[AGE_W-1:HALF] > timeout_us[AGE_W-1:HALF];
-        age_hi_eq_reg <= age_reg[AGE_W-1:HALF] == timeout_us[AGE_W-1:HALF];
-        age_lo_ge_reg <= age_reg[HALF-1:0] >= timeout_us[HALF-1:0];
-        stalled_reg <= age_hi_gt_reg || (age_hi_eq_reg && age_lo_ge_reg);
+        age_top_gt_reg <= age_now[AGE_W-1:2*T] > timeout_us[AGE_W-1:2*T];
+        age_top_eq_reg <= age_now[AGE_W-1:2*T] == timeout_us[AGE_W-1:2*T];
+        age_mid_gt_reg <= age_now[2*T-1:T] > timeout_us[2*T-1:T];
+        age_mid_eq_reg <= age_now[2*T-1:T] == timeout_us[2*T-1:T];
+        age_low_ge_reg <= age_now[T-1:0] >= timeout_us[T-1:0];
+        stalled_reg <= age_top_gt_reg || (age_top_eq_reg && (age_mid_gt_reg
+                       || (age_mid_eq_reg && age_low_ge_reg)));
     end
 
-    localparam integer NSEC = (COUNTER_WIDTH / SEC > 0) ? COUNTER_WIDTH / SEC : 1;
+    localparam integer NSEC = (COUNTER_WIDTH + SEC - 1) / SEC;
+    // each section is all ones / all zeros, kept in registers updated with the section, so a
+    // section's carry in is one LUT from registers: every section below it all ones (a step up)
+    // or all zeros (a step down). (The top section's flags are not needed: yosys drops them.)
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [NSEC-1:0] all_ones;
+    wire [NSEC-1:0] all_zeros;
+    /* verilator lint_on UNUSEDSIGNAL */
     genvar i;
     generate
         for (i = 0; i < NSEC; i = i + 1) begin : section
             localparam integer LO = i * SEC;
             localparam integer SW = (i == NSEC - 1) ? COUNTER_WIDTH - LO : SEC;  // top: the rest
             reg [SW-1:0]  sec_reg = {SW{1'b0}};
+            reg           ones_reg = 1'b0;
+            reg           zeros_reg = 1'b1;
             wire [SW-1:0] inc = up ? {{(SW-1){1'b0}}, 1'b1} : {SW{1'b1}};
             wire          carry_in;
             if (i == 0) begin : lowest
                 assign carry_in = 1'b1;
             end else begin : upper
-                // whether the bits below are all ones / all zeros, kept in registers from the
-                // step being counted (so the decision is one LUT from registers)
-                // (after a step up the bits below are all ones if they were 1..10, and all zeros if
-                // they were all ones; after a step down, all ones from 0..00 and all zeros from
-                // 0..01: bits 1 and up decide alike, bit 0 tells which, and no LUT sees them all)
-                wire [LO-1:0] below = count_now[LO-1:0];
-                wire          upper_match = up ? &below[LO-1:1] : ~|below[LO-1:1];
-                reg           ones_reg = 1'b0;
-                reg           zeros_reg = 1'b1;
-                always @(posedge clk) begin
-                    if (rst || beam_rise) begin
-                        ones_reg <= step && !up && !rst;  // the count restarts at delta
-                        zeros_reg <= !step || rst;
-                    end else if (step) begin
-                        ones_reg <= upper_match && !below[0];
-                        zeros_reg <= upper_match && below[0];
-                    end
-                end
-                assign carry_in = up ? ones_reg : zeros_reg;
+                assign carry_in = up ? &all_ones[i-1:0] : &all_zeros[i-1:0];
             end
+            // after a step up the section is all ones if it was 1..10 and all zeros if it was all
+            // ones; after a step down, all ones from 0..00 and all zeros from 0..01: bits 1 and up
+            // decide alike and bit 0 tells which
+            // in two halves, bit 0 with the lower one, so each flag is three LUT levels deep
+            localparam integer MH = SW / 2;
+            wire          match_hi = up ? &sec_reg[SW-1:MH] : ~|sec_reg[SW-1:MH];
+            wire          match_lo = up ? &sec_reg[MH-1:1] : ~|sec_reg[MH-1:1];
+            wire          ones_lo = match_lo && !sec_reg[0];
+            wire          zeros_lo = match_lo && sec_reg[0];
             always @(posedge clk) begin
                 if (rst) sec_reg <= {SW{1'b0}};
                 // a step in the same clock counts after the reset: the beam-break comes first
                 else if (beam_rise) sec_reg <= delta[LO +: SW];
                 else if (step && carry_in) sec_reg <= sec_reg + inc;
             end
+            always @(posedge clk) begin
+                if (rst || beam_rise) begin
+                    ones_reg <= step && !up && !rst;                  // -1
+                    zeros_reg <= !step || (i != 0 && up) || rst;      // 0, or +1 above section 0
+                end else if (step && carry_in) begin
+                    ones_reg <= match_hi && ones_lo;
+                    zeros_reg <= match_hi && zeros_lo;
+                end
+            end
             assign count_now[LO +: SW] = sec_reg;
+            assign all_ones[i] = ones_reg;
+            assign all_zeros[i] = zeros_reg;
         end
     endgenerate
 
@@ -104,25 +121,51 @@ module angle_counter #(
         if (rst) begin
             zeroed_reg <= 1'b0;
             rev_valid_reg <= 1'b0;
-            age_reg <= {AGE_W{1'b0}};
         end else if (beam_rise) begin
             if (zeroed_reg) begin
                 rev_count_reg <= count_now;
                 rev_valid_reg <= 1'b1;
             end
             zeroed_reg <= 1'b1;
-            age_reg <= {AGE_W{1'b0}};
-        end else begin
-            if (tick_us && !age_full_reg) age_reg <= age_reg + 1'b1;
         end
     end
 
-    // age_reg is at its maximum: kept with each tick (the comparison is off the counter's
-    // enable) and cleared with the age
+    // The age counts microsecond ticks in two halves, the upper one stepping when the lower one
+    // is all ones; each half's "all ones" is kept in a register updated with the half, and
+    // whether each half may step at the next tick is registered from them, so the enables are
+    // one LUT from registers and no carry chain is longer than a half. Ticks are at least two
+    // clocks apart (the divider in ccpu_top), so those registers have settled at every tick.
+    localparam integer AH = AGE_W / 2;
+    reg  [AH-1:0]       age_lo_reg = {AH{1'b0}};
+    reg  [AGE_W-AH-1:0] age_hi_reg = {(AGE_W-AH){1'b0}};
+    reg                 lo_full_reg = 1'b0;
+    reg                 hi_full_reg = 1'b0;
+    reg                 lo_may_reg = 1'b0;   // the age is below its maximum
+    reg                 hi_may_reg = 1'b0;   // the lower half carries at the next tick
+    wire                restart = rst || beam_rise;
     always @(posedge clk) begin
-        if (rst || beam_rise) age_full_reg <= 1'b0;
-        else if (tick_us && !age_full_reg) age_full_reg <= (age_reg == {{(AGE_W-1){1'b1}}, 1'b0});
+        lo_may_reg <= !restart && !(lo_full_reg && hi_full_reg);  // saturates
+        hi_may_reg <= !restart && lo_full_reg && !hi_full_reg;
     end
+    always @(posedge clk) begin
+        if (restart) begin
+            age_lo_reg <= {AH{1'b0}};
+            lo_full_reg <= 1'b0;
+        end else if (tick_us && lo_may_reg) begin
+            age_lo_reg <= age_lo_reg + 1'b1;
+            lo_full_reg <= (age_lo_reg == {{(AH-1){1'b1}}, 1'b0});
+        end
+    end
+    always @(posedge clk) begin
+        if (restart) begin
+            age_hi_reg <= {(AGE_W-AH){1'b0}};
+            hi_full_reg <= 1'b0;
+        end else if (tick_us && hi_may_reg) begin
+            age_hi_reg <= age_hi_reg + 1'b1;
+            hi_full_reg <= (age_hi_reg == {{(AGE_W-AH-1){1'b1}}, 1'b0});
+        end
+    end
+    assign age_now = {age_hi_reg, age_lo_reg};
 
 endmodule
 
