@@ -252,7 +252,8 @@ module ccpu_top #(
             photo_capture #(.COUNTER_WIDTH(W), .TIME_W(TIME_W), .WIDTH_W(WIDTH_W)) cap (
                 .clk(clk), .rst(cap_reset_reg), .clear(1'b0),
                 .accept(capture_accept),
-                .pd_rise_next(pd_rise_early[g]), .pd_fall_next(pd_fall_early[g]), .count(active_count),
+                .pd_rise_next(pd_rise_early[g]), .pd_fall_next(pd_fall_early[g]),
+                .count(active_count),
                 .step(active_step), .since_step(since_step_reg),
                 .shift(g < FRAME_PHOTOS ? cap_shift : 1'b0), .shift_in(shift_in),
                 .shift_out(shift_out),

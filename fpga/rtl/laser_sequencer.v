@@ -301,6 +301,13 @@ module laser_sequencer #(
         end
     endgenerate
 
+    // on_reg is S_ON, in a flag of its own: it is set as S_PICK or S_OPEN switches on and
+    // cleared as S_ON ends (on_end_reg is only ever set in S_ON). Its next value is two LUT
+    // levels from terms kept as nets (left to itself, synthesis took three).
+    (* keep *) wire on_from_pick = (state_reg == S_PICK) && mode_acq_reg && act_go_reg && !rst;
+    (* keep *) wire on_stays = ((state_reg == S_OPEN) && !missing_reg) || (on_reg && !on_end_reg);
+    always @(posedge clk) on_reg <= on_from_pick || (on_stays && !rst);
+
     always @(posedge clk) begin
         clear_reg <= 1'b0;
         start_reg <= 1'b0;
@@ -325,7 +332,6 @@ module laser_sequencer #(
                 if (mode_acq_reg && act_go_reg) begin
                     clear_reg <= 1'b1;
                     state_reg <= S_ON;
-                    on_reg <= 1'b1;
                 end else if (!mode_acq_reg) begin
                     state_reg <= S_IDLE;
                 end else if (act_masked_reg) begin
@@ -366,7 +372,6 @@ module laser_sequencer #(
                     state_reg <= S_OFF;
                 end else begin
                     state_reg <= S_ON;
-                    on_reg <= 1'b1;
                 end
             end
             S_ON: begin
@@ -375,7 +380,6 @@ module laser_sequencer #(
                 if (on_end_reg) begin
                     if (on_stall_reg) flags_reg[CCPU_CAPTURE_FLAG_STALL[2:0]] <= 1'b1;
                     state_reg <= S_DRAIN;
-                    on_reg <= 1'b0;
                 end
             end
             S_DRAIN: begin
@@ -397,15 +401,11 @@ module laser_sequencer #(
             S_WRITE: begin
                 if (frame_done) state_reg <= tracking_reg ? S_WATCH : S_NEXT;
             end
-            default: begin
-                state_reg <= S_IDLE;
-                on_reg <= 1'b0;
-            end
+            default: state_reg <= S_IDLE;
         endcase
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
             state_reg <= S_IDLE;
-            on_reg <= 1'b0;
             active_reg <= {AI{1'b0}};
         end
     end
