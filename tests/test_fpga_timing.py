@@ -120,3 +120,12 @@ def test_a_missing_sdf_is_a_one_line_error(sdf_slack, tmp_path, capsys):
     assert sdf_slack.main(["sdf_slack.py", str(tmp_path / "none.sdf"), "60"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: no SDF at") and "make -C fpga bitstream" in err
+
+
+@pytest.mark.parametrize("mhz", ["sixty", "0", "-5"])
+def test_a_bad_frequency_is_a_one_line_error(sdf_slack, tmp_path, capsys, mhz):
+    sdf = tmp_path / "t.sdf"
+    sdf.write_text(SDF)
+    assert sdf_slack.main(["sdf_slack.py", str(sdf), mhz]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: MHZ must be a positive number") and err.count("\n") == 1

@@ -111,8 +111,18 @@ def main(argv: list[str]) -> int:
     if len(argv) not in (3, 4):
         print(__doc__.splitlines()[0], file=sys.stderr)
         return 2
-    sdf, mhz = Path(argv[1]), float(argv[2])
-    rows_shown = int(argv[3]) if len(argv) == 4 else 20
+    sdf = Path(argv[1])
+    try:
+        mhz = float(argv[2])
+        rows_shown = int(argv[3]) if len(argv) == 4 else 20
+    except ValueError:
+        mhz = rows_shown = 0
+    if not 0 < mhz < 1e6 or rows_shown < 0:
+        print(
+            f"error: MHZ must be a positive number and ROWS a count, got {' '.join(argv[2:])!r}",
+            file=sys.stderr,
+        )
+        return 1
     if not sdf.is_file():
         print(f"error: no SDF at {sdf}: run `make -C fpga bitstream` first", file=sys.stderr)
         return 1
