@@ -18,7 +18,8 @@
 // Photodiode edges are taken only once the laser has been on for SWITCH_ON_CLOCKS (longer than
 // the input path's latency): a pulse already crossing the photodiode when the laser switches on
 // would start at the switch-on, not at the beam's edge. An acquisition window counts its
-// revolution in the steps the captures accept, so a pulse cut by the switch-on comes round again before it closes.
+// revolution in the steps the captures accept, so a pulse cut by the switch-on comes round
+// again before it closes.
 module laser_sequencer #(
     parameter integer LASERS = 3,
     parameter integer COUNTER_WIDTH = 32,
