@@ -353,11 +353,9 @@ module ccpu_top #(
     initial begin
         for (ri = 0; ri < 256; ri = ri + 1) cap_data_rom[ri] = CAP_DATA[ri];
     end
-    // CAPTURE: {fidx, half} + 3, the slot whose CAP_DATA bit is read (2 while idle, 3 from
-    // the frame's first slot) into data_ahead_reg, a clock later the slot after next
-    reg [7:0] slot_ahead_reg = 8'd2;
     reg       data_ahead_reg;
-    always @(posedge clk) data_ahead_reg <= cap_data_rom[slot_ahead_reg];
+    wire [7:0] slot_ahead;
+    always @(posedge clk) data_ahead_reg <= cap_data_rom[slot_ahead];
 
     // The writer's state, one-hot: idle, writing a STATUS, writing a CAPTURE. Leaving idle is
     // decided a clock ahead from registers (go_*_reg), so the choice is off the state's
@@ -371,7 +369,11 @@ module ccpu_top #(
     reg             go_stat_reg = 1'b0;
     reg [6:0]       fidx_reg = 7'd0;
     reg             half_reg = 1'b0;       // CAPTURE: the high nibble of byte fidx_reg
+    // CAPTURE: {fidx, half} + 3, the slot whose CAP_DATA bit is read (2 while idle, 3 from
+    // the frame's first slot) into data_ahead_reg, a clock later the slot after next
+    reg [7:0]       slot_ahead_reg = 8'd2;
     reg             shift_ahead_reg = 1'b0;
+    assign slot_ahead = slot_ahead_reg;
     reg [3:0]       lo_reg = 4'd0;
     reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
     reg             done_reg = 1'b0;
