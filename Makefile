@@ -20,7 +20,7 @@ test-all: ## run every test, slow campaigns included
 	@$(MAKE) --no-print-directory test PYTEST_MARKERS=
 
 protocol: deps ## regenerate headers and spec modules from protocol/*.toml and VERSION
-	@$(PY) -m theodolite.protocol.codegen
+	@$(PY) -m theodolite.dev.codegen
 
 firmware: deps ## build the AVR firmware (firmware-avr/build/mona.elf, .hex, .eep)
 	@$(MAKE) --no-print-directory -C firmware-avr all
@@ -34,16 +34,16 @@ fpga-lint: deps ## verilator --lint-only -Wall over fpga/rtl
 lint: deps fpga-lint ## ruff, generated-file freshness and Verilog lint
 	@$(VENV)/bin/ruff check .
 	@$(VENV)/bin/ruff format --check .
-	@$(PY) -m theodolite.protocol.codegen --check
+	@$(PY) -m theodolite.dev.codegen --check
 
 format: deps ## apply ruff format
 	@$(VENV)/bin/ruff format .
 
 demo: deps ## the main job on the simulators, step by step; outputs in demo-out/ (<= 5 min)
-	@$(PY) -m theodolite.demo --out demo-out
+	@$(PY) -m theodolite.dev.demo --out demo-out
 
 bench: deps ## every subsystem's benchmark; bench-out/REPORT.md and report.json
-	@$(PY) -m theodolite.benchreport --out bench-out
+	@$(PY) -m theodolite.dev.benchreport --out bench-out
 
 clean: ## remove build outputs (keeps .venv)
 	@$(MAKE) --no-print-directory -C firmware-avr clean

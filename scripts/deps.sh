@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Install what theodolite needs: Debian packages, then .venv with host[dev].
+# Install what theodolite needs: Debian packages, then .venv with host[dev] and the sim-hdl
+# bench package, both in editable mode (the dev layer finds the checkout through them).
 # Idempotent: when everything is in place it changes nothing and says so.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -47,10 +48,10 @@ if [ ! -x "$VENV/bin/python" ]; then
     changed=1
 fi
 
-want=$(sha256sum host/pyproject.toml | cut -d' ' -f1)
+want=$(cat host/pyproject.toml sim-hdl/pyproject.toml | sha256sum | cut -d' ' -f1)
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
-    echo "deps: installing host[dev] into $VENV"
-    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e 'host[dev]'
+    echo "deps: installing host[dev] and sim-hdl into $VENV"
+    "$VENV/bin/python" -m pip install -q --disable-pip-version-check -e 'host[dev]' -e sim-hdl
     echo "$want" > "$STAMP"
     changed=1
 fi

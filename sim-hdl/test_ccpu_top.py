@@ -9,10 +9,10 @@ CCPU's doing)."""
 from __future__ import annotations
 
 import pytest
-from ccpu_bench import BenchConfig
-from ccpu_run import run
 
 from theodolite.laser.scene import Scene, SceneConfig
+from theodolite_hdl.ccpu_bench import BenchConfig
+from theodolite_hdl.ccpu_run import run
 
 SHORT = dict(clocks_per_count=8, baud=12_000_000)
 SHORT_SCENE = {"lines": 1024}

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import cocotb
 import pytest
-from bench_util import reset
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
-from hdl_runner import run_bench
 
 from theodolite.protocol import messages
 from theodolite.protocol.ccpu_spec import PROTOCOL
 from theodolite.protocol.slip import encode_frame
+from theodolite_hdl.bench_util import reset
+from theodolite_hdl.hdl_runner import run_bench
 
 
 class TB:

@@ -7,9 +7,10 @@ import random
 
 import cocotb
 import pytest
-from bench_util import reset
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
-from hdl_runner import run_bench
+
+from theodolite_hdl.bench_util import reset
+from theodolite_hdl.hdl_runner import run_bench
 
 
 class TB:

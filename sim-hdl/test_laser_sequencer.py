@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import cocotb
 import pytest
-from bench_util import reset
 from cocotb.triggers import ClockCycles, ReadOnly, RisingEdge
-from hdl_runner import run_bench
 
 from theodolite.protocol.ccpu_spec import PROTOCOL
+from theodolite_hdl.bench_util import reset
+from theodolite_hdl.hdl_runner import run_bench
 
 FLAG = {k: 1 << v for k, v in PROTOCOL.enums["capture_flag"].items()}
 MODE = PROTOCOL.enums["mode"]

@@ -6,9 +6,10 @@ import random
 
 import cocotb
 import pytest
-from bench_util import reset
 from cocotb.triggers import ClockCycles, FallingEdge
-from hdl_runner import run_bench
+
+from theodolite_hdl.bench_util import reset
+from theodolite_hdl.hdl_runner import run_bench
 
 GRAY = [(0, 0), (1, 0), (1, 1), (0, 1)]  # A leads B: counting up
 

@@ -7,7 +7,8 @@ import random
 import cocotb
 import pytest
 from cocotb.triggers import FallingEdge, ReadOnly, RisingEdge
-from hdl_runner import run_bench
+
+from theodolite_hdl.hdl_runner import run_bench
 
 
 @cocotb.test()

@@ -6,10 +6,11 @@ import random
 
 import cocotb
 import pytest
-from bench_util import reset
 from cocotb.triggers import RisingEdge, Timer
-from hdl_runner import run_bench
-from uart_source import UartSource
+
+from theodolite_hdl.bench_util import reset
+from theodolite_hdl.hdl_runner import run_bench
+from theodolite_hdl.uart_source import UartSource
 
 
 class TB:

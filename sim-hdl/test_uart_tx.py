@@ -7,8 +7,9 @@ import random
 import cocotb
 import pytest
 from cocotb.triggers import ClockCycles, RisingEdge, Timer
-from hdl_runner import run_bench
-from uart_sink import UartSink
+
+from theodolite_hdl.hdl_runner import run_bench
+from theodolite_hdl.uart_sink import UartSink
 
 
 class TB:

@@ -38,7 +38,7 @@ def firmware_build() -> Path:
 @pytest.fixture
 def virtual_board(firmware_build):
     """A running virtual Mona board; yields it, with .port set to its pty."""
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     board = VirtualBoard(firmware_build / "mona.elf", firmware_build / "virtual_board")
     with board:

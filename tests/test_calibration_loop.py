@@ -17,7 +17,7 @@ from theodolite.bearing import dataset, evaluate, model
 from theodolite.bearing.client import MonaClient
 from theodolite.bearing.weights import load_weights
 from theodolite.cli import main
-from theodolite.sim.board import VirtualBoard
+from theodolite.dev.board import VirtualBoard
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOT = 5

@@ -41,7 +41,7 @@ def test_bad_requests_get_one_line_errors(args, message):
 
 
 def test_an_unknown_simulator_is_refused_by_the_api_too():
-    from theodolite.laser.ccpu_sim import SimRequest, SimulationError, check_request
+    from theodolite.dev.ccpu_sim import SimRequest, SimulationError, check_request
 
     with pytest.raises(SimulationError, match="--simulator must be icarus or verilator"):
         check_request(SimRequest(simulator="modelsim"))
@@ -50,7 +50,7 @@ def test_an_unknown_simulator_is_refused_by_the_api_too():
 def test_a_missing_verilator_is_a_clear_error(monkeypatch):
     import importlib.util
 
-    from theodolite.laser import ccpu_sim
+    from theodolite.dev import ccpu_sim
 
     real = importlib.util.find_spec
     monkeypatch.setattr(

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from theodolite.demo.steps import Steps
+from theodolite.dev.demo.steps import Steps
 from theodolite.errors import TheodoliteError
 
 REPO = Path(__file__).resolve().parent.parent
@@ -19,7 +19,7 @@ FITS = ["eta ga", "eta lsq", "eta-lambda ga", "eta-lambda lsq"]
 
 def _demo(out: Path, *args: str, timeout: int) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "theodolite.demo", "--out", str(out), *args],
+        [sys.executable, "-m", "theodolite.dev.demo", "--out", str(out), *args],
         capture_output=True,
         text=True,
         timeout=timeout,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from theodolite.benchreport.figures import ParseError, figures_for, parse_last_line
+from theodolite.dev.benchreport.figures import ParseError, figures_for, parse_last_line
 
 pytestmark = pytest.mark.host
 

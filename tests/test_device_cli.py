@@ -21,7 +21,7 @@ WEIGHTS = Weights((1.0, 0.9, 1.1, 1.0, 1.0, 1.0, 0.8, 1.2), (1.0,) * 7 + (1.3,),
 
 @pytest.fixture
 def board(firmware_build, tmp_path):
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     vb = VirtualBoard(
         firmware_build / "mona.elf", firmware_build / "virtual_board", eeprom=tmp_path / "ee.bin"
@@ -76,7 +76,7 @@ def test_read_watch_emit_and_trace(board, capsys):
 
 
 def test_export_eeprom_image_boots_the_board(firmware_build, tmp_path, capsys):
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     src = tmp_path / "w.json"
     save_weights(src, WEIGHTS)

@@ -195,7 +195,7 @@ def _run_block(doc: Path, block: Fence, cwd: Path, env: dict) -> None:
 def _run_document(doc: Path, runnable: list[Fence], tmp_path: Path, request) -> None:
     """Run the blocks in order; the virtual board runs from the first block that uses $PORT
     to the last (simavr keeps a core busy, so it is not left spinning beside the rest)."""
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     cwd = _workdir(tmp_path)
     env = dict(os.environ, PATH=f"{REPO / '.venv' / 'bin'}:{os.environ['PATH']}", MPLBACKEND="Agg")

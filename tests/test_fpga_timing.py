@@ -7,8 +7,7 @@ import json
 import sys
 
 import pytest
-
-from theodolite import paths
+from conftest import REPO
 
 pytestmark = pytest.mark.host
 
@@ -70,7 +69,7 @@ SDF = r"""(DELAYFILE
 
 @pytest.fixture(scope="module")
 def sdf_slack():
-    path = paths.REPO_ROOT / "fpga" / "scripts" / "sdf_slack.py"
+    path = REPO / "fpga" / "scripts" / "sdf_slack.py"
     spec = importlib.util.spec_from_file_location("sdf_slack", path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # its dataclass looks itself up there

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from theodolite.laser.laser_bench_cli import ideal_ccpu_frames, ideal_frames_for_angles
+from theodolite.dev.bench.laser import ideal_ccpu_frames, ideal_frames_for_angles
 from theodolite.laser.setup import Setup
 from theodolite.laser.track import Pipeline
 

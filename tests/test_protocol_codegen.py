@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from theodolite.protocol import codegen, schema
+from theodolite.dev import codegen
+from theodolite.protocol import schema
 
 pytestmark = pytest.mark.host
 REPO = Path(__file__).resolve().parents[1]

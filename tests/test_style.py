@@ -30,7 +30,7 @@ def test_verilator_lint_is_clean():
 
 @pytest.mark.cfw
 def test_handwritten_c_follows_clang_format():
-    from theodolite.protocol.codegen import outputs
+    from theodolite.dev.codegen import outputs
 
     generated = set(outputs(REPO))
     sources = [

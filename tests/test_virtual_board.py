@@ -36,7 +36,7 @@ def kernel_library():
 @pytest.fixture
 def board(firmware_build, kernel_library, tmp_path):
     """A virtual board with its EEPROM in tmp_path/eeprom.bin and an ideal robot."""
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     vb = VirtualBoard(
         firmware_build / "mona.elf",
@@ -90,7 +90,7 @@ def test_upload_download_reset_download(board, client):
 
 
 def test_eeprom_survives_a_restart_of_the_simulator(firmware_build, tmp_path):
-    from theodolite.sim.board import VirtualBoard
+    from theodolite.dev.board import VirtualBoard
 
     args = (firmware_build / "mona.elf", firmware_build / "virtual_board")
     with VirtualBoard(*args, eeprom=tmp_path / "e.bin") as vb, MonaClient.open(vb.port) as c:

@@ -100,6 +100,17 @@ class MonaClient:
     def open(cls, port: str, **kwargs) -> MonaClient:
         return cls(SerialTransport(port, PROTOCOL.max_payload, **kwargs))
 
+    @classmethod
+    def connect(cls, port: str, **kwargs) -> MonaClient:
+        """open() and handshake(): a client for a board that speaks this protocol."""
+        client = cls.open(port, **kwargs)
+        try:
+            client.handshake()
+        except BaseException:
+            client.close()
+            raise
+        return client
+
     def close(self) -> None:
         self.transport.close()
 
@@ -212,6 +223,20 @@ class MonaClient:
             robot_id=weights.robot_id,
         )
         return SLOT_NAMES[f["weight_status"]], f["weight_seq"]
+
+    def upload(self, weights: Weights) -> tuple[str, int]:
+        """set_weights, then read back: raises unless the board now holds exactly what the
+        firmware stores for `weights` (their Q2.14 codes); returns (slot, sequence number)."""
+        from theodolite.bearing.kernel import quantize
+
+        slot, seq = self.set_weights(weights)
+        back, expected = self.get_weights(), quantize(weights)
+        if back != expected:
+            raise TheodoliteError(
+                f"read-back differs after the commit (slot {slot}, seq {seq}): board has "
+                f"{back}, expected {expected}"
+            )
+        return slot, seq
 
     def set_weights_raw(self, eta, lam, window: int, robot_id: int = 0) -> tuple[str, int]:
         """SET_WEIGHTS without host-side validation (to see the firmware refuse bad values)."""

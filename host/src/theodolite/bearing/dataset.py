@@ -169,6 +169,35 @@ def simulate(
     return Dataset(angles, dists, reps, counts)
 
 
+NOISE_STREAM = 0x4E4F4953  # "NOIS": the noise stream of simulate_plan, beside the seed
+READ_RAW_SETS_MAX = 16
+
+
+def simulate_plan(
+    robot_seed: int,
+    plan: Plan,
+    heterogeneity: float = 1.0,
+    samples: int = 8,
+    ambient_mv: float = 0.0,
+    noise_seed: int | None = None,
+) -> tuple[Dataset, tuple[str, ...]]:
+    """`plan` measured on the simulated robot `robot_seed` (docs/ir-scene-model.md), and the
+    comment line that records how; the same seeds give the same data."""
+    if heterogeneity < 0:
+        raise DatasetError("heterogeneity must be >= 0 (0: an ideal board, 1: typical)")
+    if not 1 <= samples <= READ_RAW_SETS_MAX:
+        raise DatasetError(f"samples must be 1..{READ_RAW_SETS_MAX} (READ_RAW sets)")
+    noise_seed = robot_seed if noise_seed is None else noise_seed
+    rng = np.random.default_rng([NOISE_STREAM, noise_seed])
+    data = simulate(Robot.from_seed(robot_seed, heterogeneity), plan, samples, ambient_mv, rng)
+    comments = (
+        f"theodolite simulate-dataset robot_seed={robot_seed}"
+        f" heterogeneity={heterogeneity:g} plan={plan.name} samples={samples}"
+        f" ambient_mv={ambient_mv:g} noise_seed={noise_seed}",
+    )
+    return data, comments
+
+
 def holdout_mask(dataset: Dataset, fraction: float, seed: int) -> np.ndarray:
     """True for held-out rows: whole (angle, distance) cells, the same share at every angle.
 

@@ -1,12 +1,13 @@
 """The paper's figures as PNG (matplotlib, Agg backend).
 
 error_vs_distance: Figs. 7, 12, 17; error_spread: Figs. 8, 13, 18; fitness_history:
-Figs. 10, 15; weight_distributions: Figs. 9, 14.
+Figs. 10, 15; weight_distributions: Figs. 9, 14; calibration_figures: the set for one fit.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -16,6 +17,9 @@ import numpy as np  # noqa: E402
 
 from theodolite.bearing.evaluate import Evaluation  # noqa: E402
 from theodolite.fileio import atomic_write_bytes  # noqa: E402
+
+if TYPE_CHECKING:
+    from theodolite.bearing.calibration import Calibration
 
 DPI = 110
 
@@ -133,3 +137,52 @@ def sensor_layout(moves, title: str, path: Path) -> Path:
     ax.axis("off")
     ax.set_title(title)
     return _save(fig, path)
+
+
+def calibration_figures(cal: Calibration, out: Path) -> list[Path]:
+    """Eq. 1 against the fit on the whole dataset (Figs. 7, 8, 12, 13, 17, 18), and with the
+    GA its fitness history and weight spread (Figs. 9, 10, 14, 15); returns the files."""
+    from theodolite.bearing import evaluate as ev_mod
+    from theodolite.bearing.weights import FRONT_SENSORS
+
+    mode, optimizer = cal.settings.mode, cal.settings.optimizer
+    weights = cal.result.weights
+    out.mkdir(parents=True, exist_ok=True)
+    tag = mode.replace("-", "_")
+    before = ev_mod.evaluate(cal.data, None, cal.engine)
+    after = ev_mod.evaluate(cal.data, weights, cal.engine)
+    label = "eta" if mode == "eta" else "eta and lambda"
+    paths = [
+        error_vs_distance(
+            before, "Eq. 1, uncalibrated (Fig. 7)", out / "error_vs_distance_uncalibrated.png"
+        ),
+        error_spread(before, "Eq. 1, uncalibrated (Fig. 8)", out / "error_spread_uncalibrated.png"),
+        error_vs_distance(
+            after,
+            f"after optimising {label} with {optimizer} (Figs. 12, 17)",
+            out / f"error_vs_distance_{tag}.png",
+        ),
+        error_spread(
+            after, f"after optimising {label} (Figs. 13, 18)", out / f"error_spread_{tag}.png"
+        ),
+    ]
+    run = cal.result.ga
+    if run is not None:
+        sensors = [f"IR{i + 1}" for i in FRONT_SENSORS]
+        names = [f"eta{k + 1}\n{ir}" for k, ir in enumerate(sensors)]
+        if mode != "eta":
+            names += [f"lambda{k + 1}\n{ir}" for k, ir in enumerate(sensors)]
+        paths.append(
+            fitness_history(
+                run.history, f"GA fitness, {label} (Figs. 10, 15)", out / f"fitness_{tag}.png"
+            )
+        )
+        paths.append(
+            weight_distributions(
+                run.rep_params,
+                names,
+                f"weights over {len(run.rep_params)} repetitions (Figs. 9, 14)",
+                out / f"weights_{tag}.png",
+            )
+        )
+    return paths

@@ -1,13 +1,8 @@
-"""Text tables for calibration and evaluation reports, and the stderr progress bar."""
+"""Text tables for calibration and evaluation reports."""
 
 from __future__ import annotations
 
-import sys
-import time
-
 from theodolite.bearing.evaluate import PAPER_ANGLE_ORDER, Evaluation
-
-BAR_WIDTH = 30
 
 
 def _angle_columns(evaluations: list[Evaluation]) -> list[float]:
@@ -54,29 +49,3 @@ def rms_cell_table(labelled: list[tuple[str, Evaluation]], key: str) -> str:
         by = ev.rms_by(key)
         rows.append([label, *[f"{by[k]:.2f}" if k in by else "" for k in keys]])
     return _grid(header, rows)
-
-
-class Progress:
-    """A bar on stderr, redrawn at most every 0.1 s; silent when stderr is not a terminal
-    unless forced, so logs get one final line instead of hundreds."""
-
-    def __init__(self, label: str, stream=None, force: bool = False):
-        self.label = label
-        self.stream = stream or sys.stderr
-        self.live = force or self.stream.isatty()
-        self._last = 0.0
-        self._start = time.perf_counter()
-
-    def __call__(self, done: int, total: int) -> None:
-        now = time.perf_counter()
-        if done < total and now - self._last < 0.1:
-            return
-        self._last = now
-        if self.live or done >= total:
-            filled = BAR_WIDTH * done // max(total, 1)
-            bar = "#" * filled + "." * (BAR_WIDTH - filled)
-            end = "\n" if done >= total else ""
-            self.stream.write(
-                f"\r{self.label} [{bar}] {done}/{total} {now - self._start:.1f}s{end}"
-            )
-            self.stream.flush()

@@ -1,4 +1,4 @@
-"""Load and check the machine-readable protocol definitions in the repository's protocol/ folder.
+"""Load and check machine-readable protocol definitions (a folder like the checkout's protocol/).
 
 This is the code generator's input side; the package itself uses the generated modules, so an
 installed `theodolite` never needs the TOML files at run time.
@@ -81,11 +81,6 @@ class Framing:
     slip: dict[str, int]
     crc: dict[str, int | str]
     decode_errors: dict[str, int]
-
-
-def repo_protocol_dir() -> Path:
-    """protocol/ of the source checkout this module was loaded from."""
-    return Path(__file__).resolve().parents[4] / "protocol"
 
 
 def _load_toml(path: Path) -> dict:

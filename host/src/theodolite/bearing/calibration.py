@@ -1,0 +1,176 @@
+"""Weight calibration as typed functions: fit eta (Eq. 2) or eta and lambda (Eq. 3) to a dataset
+with the paper's GA, least squares or differential evolution, and score the result.
+
+    result = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq"))
+    report = calibrate(data, FitSettings(optimizer="ga"), holdout=0.25)
+
+Design: docs/bearing-calibration.md.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from theodolite.bearing import dataset as ds_mod
+from theodolite.bearing import evaluate as ev_mod
+from theodolite.bearing import ga, model, optimize
+from theodolite.bearing.weights import Weights
+from theodolite.errors import TheodoliteError
+
+OPTIMIZERS = ("ga", "lsq", "de")
+AGREEMENT_LIMIT_DEG = 0.02  # float model vs firmware kernel, on the dataset
+
+
+class CalibrationError(TheodoliteError):
+    """Settings or data that a fit cannot use."""
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Which weights, which optimiser, and its knobs; the defaults are the paper's (Table 2)."""
+
+    mode: str = "eta"  # a key of model.MODES
+    optimizer: str = "lsq"  # one of OPTIMIZERS
+    seed: int = 0  # all randomness: GA, DE, lsq starts
+    repeats: int = 100  # GA: independent repetitions
+    generations: int = 50  # GA
+    population: int = 100  # GA, even
+    starts: int = optimize.LSQ_STARTS  # lsq eta-lambda: random starts
+
+    def __post_init__(self) -> None:
+        if self.mode not in model.MODES:
+            raise CalibrationError(
+                f"mode must be one of {', '.join(model.MODES)}, not {self.mode!r}"
+            )
+        if self.optimizer not in OPTIMIZERS:
+            raise CalibrationError(
+                f"optimizer must be one of {', '.join(OPTIMIZERS)}, not {self.optimizer!r}"
+            )
+        if self.starts < 0:
+            raise CalibrationError("lsq starts must be >= 0")
+
+    def ga_config(self) -> ga.GAConfig:
+        try:
+            return ga.GAConfig(
+                population=self.population,
+                generations=self.generations,
+                repetitions=self.repeats,
+            )
+        except ValueError as exc:
+            raise CalibrationError(f"GA settings: {exc}") from None
+
+    def describe(self) -> str:
+        if self.optimizer == "ga":
+            return (
+                f"{self.repeats} repetitions x {self.generations} generations"
+                f" x population {self.population}"
+            )
+        return "defaults"
+
+
+@dataclass(frozen=True)
+class FitResult:
+    params: np.ndarray  # (5,) or (10,): eta1..5 [, lambda1..5] of the front window
+    weights: Weights
+    seconds: float
+    ga: ga.GAResult | None  # the GA's repetitions and history (Figs. 9, 10, 14, 15)
+
+
+def weights_from_params(params, mode: str, robot_id: int = 0) -> Weights:
+    eta, lam = model.split_params(params, mode)
+    return Weights(model.full_weights(eta), model.full_weights(lam), "front", robot_id)
+
+
+def fit(
+    train: ds_mod.Dataset,
+    settings: FitSettings,
+    progress: Callable[[int, int], None] | None = None,
+    robot_id: int = 0,
+) -> FitResult:
+    """Run one optimiser on the training data. progress(done, total): GA generations or DE
+    iterations (lsq is too quick to report)."""
+    start = time.perf_counter()
+    ga_result = None
+    if settings.optimizer == "ga":
+        objective = model.Objective(train.angle_deg, train.intensities, settings.mode)
+        k = model.MODES[settings.mode]
+        ga_result = ga.run(objective, k, settings.ga_config(), settings.seed, progress)
+        params = ga_result.best_params
+    elif settings.optimizer == "lsq":
+        params = optimize.fit_lsq(
+            train.angle_deg, train.intensities, settings.mode, settings.seed, settings.starts
+        ).params
+    else:
+        params = optimize.fit_de(
+            train.angle_deg, train.intensities, settings.mode, settings.seed, progress
+        ).params
+    weights = weights_from_params(params, settings.mode, robot_id)
+    return FitResult(params, weights, time.perf_counter() - start, ga_result)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """A fit with its scores before (Eq. 1) and after, on training and held-out cells."""
+
+    settings: FitSettings
+    data: ds_mod.Dataset
+    train: ds_mod.Dataset
+    held: ds_mod.Dataset
+    result: FitResult
+    engine: str  # what scored it: "kernel" (the firmware's bits) or "float"
+    agreement_deg: float | None  # float model vs kernel on the whole dataset (kernel only)
+    train_before: ev_mod.Evaluation
+    train_after: ev_mod.Evaluation
+    held_before: ev_mod.Evaluation | None
+    held_after: ev_mod.Evaluation | None
+
+    @property
+    def agreement_ok(self) -> bool:
+        return self.agreement_deg is not None and self.agreement_deg <= AGREEMENT_LIMIT_DEG
+
+    def fitness(self) -> dict:
+        """What the weights file keeps about the fit."""
+        return {
+            "J_deg2": self.train_after.j,
+            "rms_deg": self.train_after.rms,
+            "holdout_rms_deg": self.held_after.rms if self.held_after else None,
+        }
+
+
+def calibrate(
+    data: ds_mod.Dataset,
+    settings: FitSettings,
+    holdout: float | None = None,
+    engine: str = "auto",
+    progress: Callable[[int, int], None] | None = None,
+    robot_id: int = 0,
+) -> Calibration:
+    """Hold out whole (angle, distance) cells (a share `holdout`, drawn from the settings'
+    seed), fit on the rest, and score Eq. 1 and the fit with `engine`."""
+    engine = ev_mod.resolve_engine(engine)
+    mask = (
+        ds_mod.holdout_mask(data, holdout, settings.seed)
+        if holdout is not None
+        else np.zeros(data.size, dtype=bool)
+    )
+    train, held = data.subset(~mask), data.subset(mask)
+    result = fit(train, settings, progress, robot_id)
+    agreement = ev_mod.agreement_deg(data, result.weights) if engine == "kernel" else None
+    scored = held.size > 0
+    return Calibration(
+        settings=settings,
+        data=data,
+        train=train,
+        held=held,
+        result=result,
+        engine=engine,
+        agreement_deg=agreement,
+        train_before=ev_mod.evaluate(train, None, engine),
+        train_after=ev_mod.evaluate(train, result.weights, engine),
+        held_before=ev_mod.evaluate(held, None, engine) if scored else None,
+        held_after=ev_mod.evaluate(held, result.weights, engine) if scored else None,
+    )

@@ -1,0 +1,101 @@
+"""The `theodolite` command: thin adapters over the core library and the dev layer.
+
+One module per command group (GROUPS). Each declares register(subparsers), which adds its
+commands with `add_command(...)` and sets `handler=`; a handler parses nothing itself, calls
+the core (or the dev layer for the simulators), prints, and returns the exit code. Errors reach
+the user through one mapping (EXIT_CODES): one line on stderr, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from theodolite import __version__, progress
+from theodolite.errors import TheodoliteError
+
+DESCRIPTION = """\
+Host tools for two low-cost localisation systems: the Mona robot's IR bearing board
+(ATmega2560 firmware, weight calibration and upload) and the rotating-laser 3D positioning
+system (CCPU on an FPGA). Every command talks to real hardware through a serial port, or to
+the simulators (simavr, Icarus) through the same code path. `sim` and `bench` commands, and
+`--sim` options, run from a source checkout (--checkout or THEODOLITE_CHECKOUT).
+"""
+
+GROUPS = {  # group: (help, the module that registers its commands)
+    "bearing": (
+        "Mona IR bearing board: talk to it, collect data, calibrate and upload weights",
+        "theodolite.cli.bearing",
+    ),
+    "laser": (
+        "rotating-laser positioning: CCPU frames, triangulation, tracking, planning",
+        "theodolite.cli.laser",
+    ),
+    "sim": (
+        "start the simulators that stand in for hardware (needs the checkout)",
+        "theodolite.cli.sim",
+    ),
+    "bench": ("benchmarks: measure and print the figures the issues name", "theodolite.cli.bench"),
+    "examples": ("the example files that ship with the package", "theodolite.cli.examples"),
+}
+EXIT_ERROR = 1  # a TheodoliteError: bad input, a missing file, a device that does not answer
+EXIT_USAGE = 2  # argparse's own code for a bad command line
+EXIT_INTERRUPTED = 130  # Ctrl-C, as the shell reports SIGINT
+
+
+def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
+    """A command parser with the options every command has (--quiet)."""
+    p = subparsers.add_parser(name, **kwargs)
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    return p
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="theodolite",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"theodolite {__version__}")
+    parser.add_argument(
+        "--checkout",
+        metavar="DIR",
+        help="the theodolite source checkout that sim, bench and --sim run from (default: "
+        "$THEODOLITE_CHECKOUT, else the checkout of an editable install)",
+    )
+    groups = parser.add_subparsers(dest="group", metavar="GROUP")
+    for name, (text, module) in GROUPS.items():
+        sub = groups.add_parser(name, help=text, description=text)
+        commands = sub.add_subparsers(dest="command", metavar="COMMAND")
+        importlib.import_module(module).register(commands)
+        sub.set_defaults(handler=None, group_parser=sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler = getattr(args, "handler", None)
+    if handler is None:
+        (getattr(args, "group_parser", None) or parser).print_help()
+        return 0 if getattr(args, "group", None) is None else EXIT_USAGE
+    progress.set_quiet(getattr(args, "quiet", False))
+    if args.checkout:
+        from theodolite.dev import checkout
+
+        checkout.use(args.checkout)
+    try:
+        code = int(handler(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows up here, inside the handler below
+        return code
+    except TheodoliteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `theodolite ... | head`: the reader left, which is no error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0

@@ -1,0 +1,594 @@
+"""`theodolite laser ...` tools: triangulate, error, calibrate-geometry, plan, track, replay."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from theodolite.dev.ccpu_sim import SIMULATORS
+from theodolite.errors import TheodoliteError
+
+DEFAULT_SIGMA_DEG = 0.0205  # the thesis's measured angle std (Section 6.3, Fig. 6-7)
+DEFAULT_MC_SAMPLES = 200_000
+
+
+def parse_floats(text: str, count: int, what: str) -> np.ndarray:
+    """'1,2,3' -> array of count floats, or a TheodoliteError naming the option."""
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        values = np.array([])
+    if values.size != count or not np.all(np.isfinite(values)):
+        raise TheodoliteError(
+            f"{what} takes {count} comma-separated numbers, got {text!r} "
+            f"(write negative first values as {what}=-1,2,3)"
+        )
+    return values
+
+
+def parse_sigma(text: str, allow_zero: bool) -> np.ndarray:
+    """--sigma-deg: one std for all three angles or S_A,S_C,S_D; returned in radians."""
+    count = len(text.split(","))
+    if count not in (1, 3):
+        raise TheodoliteError(f"--sigma-deg takes one std or three (S_A,S_C,S_D), got {text!r}")
+    values = parse_floats(text, count, "--sigma-deg")
+    if np.any(values < 0) or (not allow_zero and not np.all(values > 0)):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise TheodoliteError(f"--sigma-deg values must be {bound}, got {text!r}")
+    return np.deg2rad(values)
+
+
+def _fmt_vec(v) -> str:
+    return "  ".join(f"{x:12.4f}" for x in v)
+
+
+def cmd_triangulate(args) -> int:
+    from theodolite.laser.geometry import triangulate
+    from theodolite.laser.uncertainty import propagate
+
+    phi = np.deg2rad(parse_floats(args.angles, 3, "--angles"))
+    if args.sigma_deg is None:
+        pos = triangulate(*phi, args.baseline)
+        result = {"position_mm": pos.tolist(), "std_mm": None, "cov_mm2": None, "gdop": None}
+    else:
+        sigma = parse_sigma(args.sigma_deg, allow_zero=True)
+        result = propagate(*phi, args.baseline, sigma).as_json()
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"position (mm)  x y z: {_fmt_vec(result['position_mm'])}")
+    if result["std_mm"] is not None:
+        print(f"std (mm)       x y z: {_fmt_vec(result['std_mm'])}")
+        print("covariance (mm^2):")
+        for row in result["cov_mm2"]:
+            print(f"    {_fmt_vec(row)}")
+        print(f"GDOP: {result['gdop']:.3f}  (sqrt(trace C) / (sigma * range))")
+    return 0
+
+
+def cmd_error(args) -> int:
+    from theodolite.laser.geometry import forward_angles, jacobian
+    from theodolite.laser.uncertainty import monte_carlo, propagate_point
+
+    point = parse_floats(args.position, 3, "--position")
+    if args.samples < 1000:
+        raise TheodoliteError("--samples must be at least 1000 for a meaningful std")
+    sigma = parse_sigma(args.sigma_deg, allow_zero=False)
+    analytic = propagate_point(point, args.baseline, sigma)
+    mc = monte_carlo(point, args.baseline, sigma, args.samples, np.random.default_rng(args.seed))
+    angles = forward_angles(point, args.baseline)
+    sens = jacobian(*angles, args.baseline) * np.pi / 180.0  # mm per degree
+    ratio = mc.std_mm / analytic.std_mm
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "position_mm": point.tolist(),
+                    "angles_deg": np.rad2deg(angles).tolist(),
+                    "sigma_deg": np.rad2deg(sigma).tolist(),
+                    "analytic_std_mm": analytic.std_mm.tolist(),
+                    "mc_std_mm": mc.std_mm.tolist(),
+                    "mc_bias_mm": (mc.mean_mm - point).tolist(),
+                    "mc_over_analytic": ratio.tolist(),
+                    "samples": mc.samples,
+                    "gdop": float(analytic.gdop),
+                    "sensitivity_mm_per_deg": sens.tolist(),
+                }
+            )
+        )
+        return 0
+    a, c, d = np.rad2deg(angles)
+    print(
+        f"point (mm): {point.tolist()}  baseline {args.baseline:g} mm  sigma {args.sigma_deg} deg"
+    )
+    print(f"angles (deg): phi_A {a:.4f}  phi_C {c:.4f}  phi_D {d:.4f}")
+    print(f"{'axis':>4}  {'analytic std':>13}  {'Monte-Carlo std':>15}  {'MC/analytic':>11}")
+    for name, s_a, s_m, r in zip("xyz", analytic.std_mm, mc.std_mm, ratio, strict=True):
+        print(f"{name:>4}  {s_a:10.4f} mm  {s_m:12.4f} mm  {r:11.4f}")
+    print(f"Monte-Carlo: {mc.samples} samples, seed {args.seed}; GDOP {float(analytic.gdop):.3f}")
+    print("sensitivity (mm per deg):  d/d phi_A   d/d phi_C   d/d phi_D")
+    for name, row in zip("xyz", sens, strict=True):
+        print(f"    {name}  " + "  ".join(f"{v:10.3f}" for v in row))
+    return 0
+
+
+def _add_baseline(p, required: bool = True) -> None:
+    p.add_argument(
+        "--baseline",
+        type=float,
+        required=required,
+        metavar="MM",
+        help="distance l between lasers A and C in mm",
+    )
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "triangulate",
+        help="geometric angles -> x, y, z (mm) with covariance and GDOP",
+        description=(
+            "Triangulate one receiver position from the three geometric angles in the GUIDE's "
+            "laser frame (phi_A, phi_C in (0, 180) deg; phi_D in (-90, 90) deg or a raw sweep "
+            "in (270, 360)). With --sigma-deg, first-order propagation through the full Jacobian "
+            "gives the 3x3 covariance, per-axis std and GDOP."
+        ),
+    )
+    _add_baseline(p)
+    p.add_argument("--angles", required=True, metavar="A,C,D", help="phi_A,phi_C,phi_D in deg")
+    p.add_argument(
+        "--sigma-deg", metavar="S", help="angle noise std in deg: one value, or S_A,S_C,S_D"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_triangulate)
+
+    p = subparsers.add_parser(
+        "error",
+        help="error analysis at a point: analytic std vs Monte-Carlo, sensitivities",
+        description=(
+            "The thesis's Section 6.3 error analysis for one point, done with the full Jacobian: "
+            "per-axis std from first-order propagation next to a Monte-Carlo estimate, and the "
+            "sensitivity of each coordinate to each angle (mm per deg)."
+        ),
+    )
+    p.add_argument("--position", required=True, metavar="X,Y,Z", help="point in mm (x > 0)")
+    _add_baseline(p)
+    p.add_argument(
+        "--sigma-deg",
+        default=str(DEFAULT_SIGMA_DEG),
+        metavar="S",
+        help=f"angle noise std in deg, one value or S_A,S_C,S_D (default {DEFAULT_SIGMA_DEG})",
+    )
+    p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
+    p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_error)
+    register_calibrate(subparsers)
+    register_plan(subparsers)
+    register_setup(subparsers)
+    register_track(subparsers)
+    from theodolite.cli import laser_simulate
+
+    laser_simulate.register(subparsers)
+
+
+def cmd_calibrate_geometry(args) -> int:
+    from theodolite.laser.calibration import calibrate, load_points
+    from theodolite.laser.setup import load_setup, save_setup
+
+    setup = load_setup(args.setup)
+    points = load_points(args.points)
+    cal = calibrate(points, setup, fit_baseline=args.fit_baseline)
+    save_setup(cal.setup, args.output)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "unknowns": list(cal.unknowns),
+                    "values": cal.values.tolist(),
+                    "std": cal.std.tolist(),
+                    "rms_deg": cal.rms_deg,
+                    "residual_deg": cal.residual_deg.tolist(),
+                    "residual_mm": cal.residual_mm.tolist(),
+                    "output": str(args.output),
+                }
+            )
+        )
+        return 0
+    print(f"{len(points.known_mm)} points from {args.points}; fitted:")
+    for name, value, std in zip(cal.unknowns, cal.values, cal.std, strict=True):
+        unit = "mm" if name == "baseline" else "deg"
+        print(f"  {name:<14} {value:12.5f} {unit}  +- {std:.5f}")
+    print(f"angle residual rms {cal.rms_deg:.5f} deg")
+    heads = "".join(f"{h:>10}" for h in ("res A deg", "res C deg", "res D deg", "dx mm", "dy mm"))
+    print(f"{'line':>5}{heads}{'dz mm':>10}")
+    for line, rd, rm in zip(points.lines, cal.residual_deg, cal.residual_mm, strict=True):
+        cells = "".join(f"{v:10.5f}" for v in rd) + "".join(f"{v:10.3f}" for v in rm)
+        print(f"{line:>5}{cells}")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def register_calibrate(subparsers) -> None:
+    p = subparsers.add_parser(
+        "calibrate-geometry",
+        help="fit per-laser zero offsets (and the baseline) from readings at known points",
+        description=(
+            "Least-squares fit of the per-laser zero offsets, and with --fit-baseline the "
+            "baseline, from raw sweep angles read at >= 3 known points (CSV columns "
+            "x_mm,y_mm,z_mm,raw_a_deg,raw_c_deg,raw_d_deg; points are tool positions, the "
+            "setup's tool offset is removed). Prints per-point residuals and writes the "
+            "updated setup atomically; refuses when the points do not constrain the unknowns."
+        ),
+    )
+    p.add_argument("points", help="CSV of known points and raw angle readings")
+    p.add_argument("--setup", required=True, help="setup TOML to start from (directions, tool)")
+    p.add_argument("-o", "--output", required=True, help="where to write the calibrated setup")
+    p.add_argument("--fit-baseline", action="store_true", help="also estimate the baseline")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_calibrate_geometry)
+
+
+def _progress(label: str):
+    import sys
+
+    def report(done: int, total: int) -> None:
+        width = 30
+        filled = width * done // max(1, total)
+        end = "\n" if done >= total else ""
+        print(
+            f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}",
+            end=end,
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return report
+
+
+def cmd_plan(args) -> int:
+    from theodolite.fileio import atomic_write_text
+    from theodolite.laser.placement import coverage, load_room, plot_plan, solve
+
+    room = load_room(args.room)
+    cover = coverage(room, progress=None if args.json else _progress("line of sight"))
+    plan = solve(cover, exact_max=0 if args.greedy else args.exact_max)
+    chosen = room.candidates[plan.chosen]
+    seen = cover[:, plan.chosen].sum(axis=1)
+    result = {
+        "format": "theodolite.laser-plan/1",
+        "method": plan.method,
+        "transmitters": len(plan.chosen),
+        "lower_bound": plan.lower_bound,
+        "mount_points_mm": chosen.tolist(),
+        "candidates": len(room.candidates),
+        "field_points": len(room.field),
+        "uncoverable_points": len(plan.uncoverable),
+        "min_in_view": int(seen.min()),
+    }
+    if args.output:
+        atomic_write_text(args.output, json.dumps(result, indent=2) + "\n")
+    if args.png:
+        plot_plan(room, cover, plan, args.png)
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(
+        f"{len(room.field)} field points, {len(room.candidates)} candidate mount points, "
+        f"range {room.max_range_mm:g} mm, {len(room.obstacles)} obstacles"
+    )
+    print(f"{len(plan.chosen)} transmitters by {plan.method} (LP lower bound {plan.lower_bound:g})")
+    for p in chosen:
+        print(f"  mount at x {p[0]:8.1f}  y {p[1]:8.1f}  z {p[2]:8.1f} mm")
+    if len(plan.uncoverable):
+        print(f"warning: {len(plan.uncoverable)} field points are seen by no candidate at all")
+    for name in ("output", "png"):
+        if getattr(args, name):
+            print(f"wrote {getattr(args, name)}")
+    return 0
+
+
+def register_plan(subparsers) -> None:
+    from theodolite.laser.placement import EXACT_MAX_CANDIDATES
+
+    p = subparsers.add_parser(
+        "plan",
+        help="transmitter placement: fewest mount points covering the navigation field",
+        description=(
+            "Thesis Section 3.2.1 as a set cover: each candidate mount point covers the field "
+            "points it sees (line of sight past box obstacles, within max range); the fewest "
+            "candidates covering every coverable point are found exactly by integer programming "
+            f"(scipy milp) up to --exact-max candidates (default {EXACT_MAX_CANDIDATES}), "
+            "greedily beyond. The room file format is in docs/laser-tools.md."
+        ),
+    )
+    p.add_argument("room", help="room JSON (theodolite.laser-room/1)")
+    p.add_argument("--png", help="write a coverage plot (top and side views)")
+    p.add_argument("-o", "--output", help="write the plan as JSON")
+    p.add_argument("--exact-max", type=int, default=EXACT_MAX_CANDIDATES, help=argparse.SUPPRESS)
+    p.add_argument("--greedy", action="store_true", help="skip the exact solver")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_plan)
+
+
+def cmd_setup(args) -> int:
+    from pathlib import Path
+
+    from theodolite.laser.setup import Setup, dump_setup, load_setup, save_setup
+
+    if args.init:
+        if Path(args.file).exists():
+            raise TheodoliteError(f"{args.file} exists: choose another name or edit it")
+        setup = Setup()
+        if args.baseline is not None:
+            if not args.baseline > 0:
+                raise TheodoliteError("--baseline must be a positive length in mm")
+            setup = setup.with_changes(baseline_mm=args.baseline)
+        save_setup(setup, args.file)
+        print(f"wrote {args.file}; measure the baseline, then run calibrate-geometry")
+        return 0
+    print(dump_setup(load_setup(args.file)), end="")
+    return 0
+
+
+def register_setup(subparsers) -> None:
+    p = subparsers.add_parser(
+        "setup",
+        help="write a default setup file, or check one and print it",
+        description=(
+            "With --init, write a setup TOML with defaults (baseline, per-laser zero offset "
+            "and direction, counts per revolution, receiver geometry, tool offset, workspace, "
+            "angle noise). Without, validate FILE (errors name the line) and print it."
+        ),
+    )
+    p.add_argument("file", help="setup TOML")
+    p.add_argument("--init", action="store_true", help="write a new file with defaults")
+    p.add_argument("--baseline", type=float, metavar="MM", help="baseline for --init")
+    p.set_defaults(handler=cmd_setup)
+
+
+TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
+TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
+TRACK_STATS_EVERY_S = 10.0  # frame statistics on stderr this often during a session
+SIM_DEFAULT_FIXES = 2  # --sim without --fixes: enough to show revs_per_fix
+
+
+def _view(setup, args):
+    if not (args.plot or args.png):
+        return None
+    from theodolite.laser.live_plot import LiveView
+
+    return LiveView(
+        setup.workspace_min_mm, setup.workspace_max_mm, setup.baseline_mm, interactive=args.plot
+    )
+
+
+def _track_outputs(args, setup, source: str, stack, on_capture=None):
+    """The pipeline with track's outputs (stdout, --serve, --log, view queue) on `stack`."""
+    import queue
+    import sys
+
+    from theodolite.laser.setup import dump_setup
+    from theodolite.laser.track import FixServer, Pipeline, SessionLog, parse_serve
+
+    view = _view(setup, args)
+    server = log = None
+    if args.serve:
+        host, number = parse_serve(args.serve)
+        try:
+            server = FixServer(host, number)
+        except OSError as exc:
+            raise TheodoliteError(f"cannot serve on {host}:{number}: {exc.strerror}") from None
+        stack.callback(server.close)
+        print(f"serving fixes on {server.address[0]}:{server.address[1]}", file=sys.stderr)
+    if args.log:
+        log = SessionLog(args.log, dump_setup(setup), source)
+        stack.callback(log.close)
+    pipeline = Pipeline(
+        setup,
+        out=sys.stdout,
+        log=log,
+        server=server,
+        view_queue=queue.Queue() if view else None,
+        on_capture=on_capture,
+    )
+    return pipeline, view
+
+
+def _finish_view(view, pipeline, args) -> None:
+    if view:
+        view.drain(pipeline.view_queue)
+        if args.png:
+            view.save_png(args.png)
+
+
+def cmd_track(args) -> int:
+    import contextlib
+    import sys
+    import threading
+    import time
+
+    from theodolite.laser.angles import AngleError, tracking_window
+    from theodolite.laser.frames import CommandEncoder
+    from theodolite.laser.setup import load_setup
+    from theodolite.laser.track import open_port, read_port
+
+    if args.sim:
+        return _track_sim(args)
+    if not args.port or not args.setup:
+        raise TheodoliteError("track needs --port P --setup S (or --sim for the simulated CCPU)")
+    setup = load_setup(args.setup)
+    commands = CommandEncoder()
+    with contextlib.ExitStack() as stack:
+        port = open_port(args.port, args.baud)
+        stack.callback(port.close)
+
+        def follow(capture) -> None:  # tracking mode: aim the laser's window at its pulses
+            if capture.hit:
+                try:
+                    lo, hi = tracking_window(capture, setup, TRACK_WINDOW_MARGIN_DEG)
+                except AngleError:
+                    return
+                port.write(commands.set_window(capture.laser, lo, hi))
+
+        pipeline, view = _track_outputs(
+            args, setup, args.port, stack, follow if args.mode == "tracking" else None
+        )
+        port.write(commands.set_mode(args.mode))
+        stop = threading.Event()
+        reader = threading.Thread(
+            target=read_port, args=(port, pipeline, stop, args.fixes), daemon=True
+        )
+        reader.start()
+        try:
+            if view and args.plot:
+                if args.duration is not None:
+                    timer = threading.Timer(args.duration, stop.set)
+                    timer.daemon = True
+                    timer.start()
+                view.run(pipeline.view_queue, stop)  # until stopped or the window is closed
+            else:
+                end = None if args.duration is None else time.monotonic() + args.duration
+                shown = time.monotonic()
+                while not stop.wait(0.5):
+                    if view:
+                        view.drain(pipeline.view_queue)  # keep the queue short
+                    if time.monotonic() - shown > TRACK_STATS_EVERY_S:
+                        print(pipeline.summary(), file=sys.stderr)
+                        shown = time.monotonic()
+                    if end is not None and time.monotonic() > end:
+                        break
+        except KeyboardInterrupt:
+            pass
+        stop.set()
+        reader.join(timeout=2.0)
+        print(pipeline.summary(), file=sys.stderr)
+        if pipeline.error:
+            raise TheodoliteError(f"reading {args.port} failed: {pipeline.error}")
+        _finish_view(view, pipeline, args)
+    return 0
+
+
+def _track_sim(args) -> int:
+    """--sim: run the CCPU Verilog in Icarus or Verilator (ccpu_sim), then feed the UART bytes
+    it sent, with their simulated times, through the same pipeline as a live port. The bench's
+    own host loop aimed the tracking windows during the run, so this is a recorded session,
+    not a live one."""
+    import contextlib
+    import sys
+
+    from theodolite.cli.laser_simulate import parse_position
+    from theodolite.dev.ccpu_sim import SimRequest, simulate
+    from theodolite.laser.scene import Scene
+
+    if args.port or args.setup:
+        raise TheodoliteError("--sim brings its own CCPU and setup: drop --port and --setup")
+    req = SimRequest(
+        position_mm=parse_position(args.position),
+        mode=args.mode,
+        fixes=args.fixes or SIM_DEFAULT_FIXES,
+        noise=args.noise,
+        simulator=args.simulator,
+    )
+    setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
+    print(
+        f"simulating the CCPU in {args.simulator}: {args.mode}, {req.fixes} fix(es) ...",
+        file=sys.stderr,
+    )
+    result = simulate(req)
+    with contextlib.ExitStack() as stack:
+        pipeline, view = _track_outputs(args, setup, "sim", stack)
+        for t, data in result["rx"]:
+            pipeline.feed(t, bytes.fromhex(data))
+        print(pipeline.summary(), file=sys.stderr)
+        _finish_view(view, pipeline, args)
+    return 0 if pipeline.fixes else 1
+
+
+def cmd_replay(args) -> int:
+    import queue
+    import sys
+
+    from theodolite.laser.replay import replay_log
+    from theodolite.laser.setup import load_setup
+
+    setup = load_setup(args.setup) if args.setup else None
+    fixes_q: queue.Queue = queue.Queue()
+    pipeline, logged = replay_log(
+        args.log, setup=setup, out=None if args.quiet else sys.stdout, view_queue=fixes_q
+    )
+    print(
+        f"replayed: {pipeline.summary()}; the session logged {len(logged)} fixes", file=sys.stderr
+    )
+    view = _view(pipeline.records.setup, args)
+    if view:
+        view.drain(fixes_q)
+        if args.png:
+            view.save_png(args.png)
+        if args.plot:
+            view._plt.show()
+    return 0
+
+
+def register_track(subparsers) -> None:
+    p = subparsers.add_parser(
+        "track",
+        help="live fixes from a CCPU as NDJSON, with live view, log and TCP feed",
+        description=(
+            "Read CCPU frames from a serial port (device, pty or pyserial URL), print one "
+            "NDJSON line per fix (t, seq, position_mm, std_mm, status, revs_per_fix). --plot "
+            "opens a live 3D view, --log keeps the raw bytes and fixes for `replay`, --serve "
+            "streams the NDJSON to TCP clients (bare PORT binds to 127.0.0.1). Frame "
+            "statistics (CRC errors, resyncs) are printed on stderr at the end."
+        ),
+    )
+    p.add_argument("--port", help="serial port or pyserial URL of the CCPU")
+    p.add_argument("--setup", help="setup TOML (not with --sim)")
+    p.add_argument(
+        "--sim",
+        action="store_true",
+        help="the simulated CCPU (Verilog in Icarus, about 10 s per fix) instead of --port",
+    )
+    p.add_argument(
+        "--simulator",
+        choices=SIMULATORS,
+        default="icarus",
+        help="with --sim: icarus (default) or verilator (about ten times faster)",
+    )
+    p.add_argument(
+        "--position",
+        default="1000,0,0",
+        help="with --sim: receiver centroid X,Y,Z in mm (default 1000,0,0)",
+    )
+    p.add_argument("--noise", choices=("none", "typical"), default="none", help="with --sim")
+    p.add_argument("--baud", type=int, default=TRACK_BAUD, help=f"default {TRACK_BAUD}")
+    p.add_argument(
+        "--mode",
+        choices=("acquisition", "tracking"),
+        default="acquisition",
+        help="CCPU mode to command (tracking aims each laser's window at its last pulse)",
+    )
+    p.add_argument("--plot", action="store_true", help="live 3D view (needs a display)")
+    p.add_argument("--png", help="save the final 3D view with the path trace")
+    p.add_argument("--log", help="session log (NDJSON: raw bytes and fixes); never overwritten")
+    p.add_argument("--serve", metavar="[HOST:]PORT", help="stream NDJSON fixes over TCP")
+    p.add_argument("--fixes", type=int, help="stop after this many fixes")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds")
+    p.set_defaults(handler=cmd_track)
+
+    p = subparsers.add_parser(
+        "replay",
+        help="re-run a session log through the tracking pipeline",
+        description=(
+            "Feed a session log's raw bytes through the same decoder, angles and triangulation "
+            "as `track` and print the fixes as NDJSON. Uses the setup kept in the log unless "
+            "--setup is given (e.g. a calibrated one). Reads interrupted .partial logs too."
+        ),
+    )
+    p.add_argument("log", help="session log written by track --log")
+    p.add_argument("--setup", help="setup TOML to use instead of the log's")
+    p.add_argument("--plot", action="store_true", help="show the 3D view of the session")
+    p.add_argument("--png", help="save the 3D view with the path trace")
+    p.add_argument("--quiet", action="store_true", help="no NDJSON on stdout, only the summary")
+    p.set_defaults(handler=cmd_replay)

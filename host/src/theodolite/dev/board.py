@@ -1,0 +1,254 @@
+"""The virtual Mona board: the firmware ELF in simavr with UART0 on a pty and a live IR scene.
+
+`firmware-avr/build/virtual_board` runs the ELF; this class starts it, reads its
+`port: /dev/pts/N` line, and drives its control socket (docs/firmware-avr.md, "Virtual
+board"): the neighbour's millivolts at ADC0..ADC7 for emitter on and off (the neighbour
+modulates at 500 Hz), ambient, noise, resets and cycle counts. The IR physics comes from
+`theodolite.bearing.scene`; raw per-channel counts can be injected instead.
+"""
+
+from __future__ import annotations
+
+import math
+import selectors
+import socket
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from theodolite.dev import checkout
+from theodolite.errors import TheodoliteError
+
+BOOT_TIMEOUT_S = 10.0  # until the harness prints its port line
+CONTROL_TIMEOUT_S = 5.0  # one control command and its reply
+VREF_MV = 5000.0  # the harness's AVcc; simavr converts with floor(mv * 1023 / VREF)
+ADC_SCALE = 1023
+CHANNELS = 8
+
+
+class SimulatorError(TheodoliteError):
+    """The virtual board could not start, died, or refused a control command."""
+
+
+def counts_to_mv(counts) -> np.ndarray:
+    """The smallest whole millivolts that simavr converts to exactly these counts."""
+    c = np.clip(np.asarray(counts, dtype=np.int64), 0, ADC_SCALE)
+    return -((-c * int(VREF_MV)) // ADC_SCALE)  # ceil(c * 5000 / 1023)
+
+
+class VirtualBoard:
+    """Context manager: `with VirtualBoard(robot_seed=3) as board: MonaClient.open(board.port)`.
+
+    eeprom: a file that holds the 4 KiB EEPROM across restarts (created when missing); None
+    keeps it in a temporary file for the board's lifetime (it still survives reset()).
+    elf, harness: default to the checkout's build outputs (theodolite.dev.checkout).
+    """
+
+    def __init__(
+        self,
+        elf: Path | None = None,
+        harness: Path | None = None,
+        *,
+        robot_seed: int = 0,
+        eeprom: Path | str | None = None,
+        heterogeneity: float = 1.0,
+    ):
+        if elf is None or harness is None:
+            tree = checkout.find("the virtual Mona board")
+            elf = tree.firmware_elf if elf is None else elf
+            harness = tree.virtual_board if harness is None else harness
+        for path, what in ((elf, "firmware ELF"), (harness, "simavr harness")):
+            if not Path(path).exists():
+                raise SimulatorError(f"{what} {path} is missing: run make -C firmware-avr all sim")
+        self.elf = Path(elf)
+        self.harness = Path(harness)
+        self.robot_seed = robot_seed
+        self.heterogeneity = heterogeneity
+        self.port: str | None = None
+        self._tmp = tempfile.TemporaryDirectory(prefix="mona-board-")
+        self.eeprom = Path(eeprom) if eeprom is not None else Path(self._tmp.name) / "eeprom.bin"
+        self.control_path = Path(self._tmp.name) / "control.sock"
+        self._proc: subprocess.Popen | None = None
+        self._sock: socket.socket | None = None
+        self._reader = None
+        self._log = tempfile.TemporaryFile(mode="w+")
+        self._robot = None
+        self._neighbour: tuple[float, float] | None = None
+        self._raw: np.ndarray | None = None
+        self._ambient_mv = 0.0
+
+    # ------------------------------------------------------------------ process
+
+    def start(self) -> VirtualBoard:
+        self._proc = subprocess.Popen(
+            [
+                str(self.harness),
+                str(self.elf),
+                "--eeprom",
+                str(self.eeprom),
+                "--control",
+                str(self.control_path),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=self._log,
+            text=True,
+        )
+        line = self._read_port_line()
+        if not line.startswith("port: "):
+            self.stop()
+            raise SimulatorError(f"virtual board did not start: {line.strip() or self.log()}")
+        self.port = line.split(" ", 1)[1].strip()
+        self._connect()
+        self._send_scene()
+        return self
+
+    def _read_port_line(self) -> str:
+        assert self._proc and self._proc.stdout
+        sel = selectors.DefaultSelector()
+        sel.register(self._proc.stdout, selectors.EVENT_READ)
+        if not sel.select(BOOT_TIMEOUT_S):
+            return f"no port line within {BOOT_TIMEOUT_S} s"
+        return self._proc.stdout.readline()
+
+    def _connect(self) -> None:
+        deadline = time.monotonic() + BOOT_TIMEOUT_S
+        while True:
+            try:
+                sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+                sock.settimeout(CONTROL_TIMEOUT_S)
+                sock.connect(str(self.control_path))
+                break
+            except OSError as exc:
+                sock.close()
+                if time.monotonic() > deadline or not self.alive():
+                    self.stop()
+                    raise SimulatorError(
+                        f"cannot reach the board's control socket: {exc}: {self.log()}"
+                    ) from None
+                time.sleep(0.02)
+        self._sock = sock
+        self._reader = sock.makefile("r")
+
+    def log(self) -> str:
+        """What simavr printed on stderr so far."""
+        self._log.seek(0)
+        return self._log.read()
+
+    def alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def stop(self) -> None:
+        if self._sock:
+            self._sock.close()
+            self._sock = None
+        if self._proc and self._proc.poll() is None:
+            self._proc.terminate()
+            try:
+                self._proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait()
+
+    def __enter__(self) -> VirtualBoard:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+        self._log.close()
+        self._tmp.cleanup()
+
+    # ------------------------------------------------------------------ control
+
+    def command(self, line: str) -> str:
+        """Send one control command; returns the value after "ok" (may be empty)."""
+        if not self._sock or not self.alive():
+            raise SimulatorError(f"the virtual board is not running: {self.log().strip()}")
+        try:
+            self._sock.sendall(line.encode() + b"\n")
+            reply = self._reader.readline()
+        except OSError as exc:
+            raise SimulatorError(f"control socket failed on {line.split()[0]!r}: {exc}") from None
+        if not reply.startswith("ok"):
+            raise SimulatorError(f"the virtual board refused {line.split()[0]!r}: {reply.strip()}")
+        return reply[2:].strip()
+
+    def set_mv(self, on_mv, off_mv) -> None:
+        """Millivolts at ADC0..ADC7 while the neighbour's emitter is on, and while it is off."""
+        values = np.concatenate([np.ravel(on_mv), np.ravel(off_mv)]).astype(float)
+        if values.size != 2 * CHANNELS or not np.all(np.isfinite(values)):
+            raise SimulatorError("set_mv needs 8 finite values for each emitter phase")
+        values = np.clip(values, 0.0, VREF_MV)
+        self.command("mv " + " ".join(f"{v:.0f}" for v in values))
+
+    def _robot_model(self):
+        if self._robot is None:
+            from theodolite.bearing.scene import Robot
+
+            self._robot = Robot.from_seed(self.robot_seed, self.heterogeneity)
+        return self._robot
+
+    def _send_scene(self) -> None:
+        ambient = np.full(CHANNELS, self._ambient_mv)
+        if self._raw is not None:
+            self.set_mv(counts_to_mv(self._raw) + ambient, ambient)
+        elif self._neighbour is not None:
+            robot = self._robot_model()
+            b, d = self._neighbour
+            on = robot.sensor_mv(b, d, emitter_on=True, ambient_mv=self._ambient_mv)
+            off = robot.sensor_mv(b, d, emitter_on=False, ambient_mv=self._ambient_mv)
+            self.set_mv(np.floor(on), np.floor(off))
+        else:
+            self.set_mv(ambient, ambient)
+
+    def set_neighbour(self, bearing_deg: float, distance_cm: float) -> None:
+        """A modulating neighbour at this bearing and rim-to-rim distance (scene model)."""
+        if not (math.isfinite(bearing_deg) and math.isfinite(distance_cm) and distance_cm > 0):
+            raise SimulatorError("neighbour needs a finite bearing and a distance > 0 cm")
+        self._neighbour, self._raw = (float(bearing_deg), float(distance_cm)), None
+        self._send_scene()
+
+    def set_raw(self, counts) -> None:
+        """Inject the neighbour's modulated contribution per channel in ADC counts (0..1023)."""
+        c = np.asarray(counts)
+        if c.shape != (CHANNELS,) or np.any(c < 0) or np.any(c > ADC_SCALE):
+            raise SimulatorError("set_raw needs 8 counts in 0..1023")
+        self._raw, self._neighbour = c.astype(np.int64), None
+        self._send_scene()
+
+    def clear_neighbour(self) -> None:
+        self._raw = self._neighbour = None
+        self._send_scene()
+
+    def set_ambient(self, mv: float) -> None:
+        """A constant IR offset (mV) on every channel, in both emitter phases."""
+        if not (math.isfinite(mv) and 0 <= mv <= VREF_MV):
+            raise SimulatorError(f"ambient must lie in 0..{VREF_MV:g} mV")
+        self._ambient_mv = float(mv)
+        self._send_scene()
+
+    def set_noise(self, seed: int, sigma_mv: float) -> None:
+        """Gaussian noise on every conversion (sigma 0 turns it off)."""
+        self.command(f"noise {int(seed)} {float(sigma_mv)}")
+
+    def reset(self) -> None:
+        """Reset the MCU now; EEPROM and scene stay."""
+        self.command("reset")
+
+    def reset_after_cycles(self, cycles: int) -> None:
+        self.command(f"reset-after-cycles {int(cycles)}")
+
+    def reset_after_eeprom_writes(self, writes: int) -> None:
+        """Reset right after the n-th further EEPROM byte write (power loss in a commit)."""
+        self.command(f"reset-after-writes {int(writes)}")
+
+    def cycles(self) -> int:
+        return int(self.command("cycles"))
+
+    def stats(self) -> dict[str, int]:
+        return {k: int(v) for k, v in (kv.split("=") for kv in self.command("stats").split())}
+
+    def eeprom_bytes(self) -> bytes:
+        return self.eeprom.read_bytes()

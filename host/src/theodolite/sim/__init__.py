@@ -1,1 +1,0 @@
-"""Simulated hardware: the virtual Mona board (simavr) and, later, the CCPU bench."""
