@@ -3,34 +3,21 @@
 from __future__ import annotations
 
 import json
-import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from theodolite.bearing import dataset, evaluate, model, optimize, plans
-from theodolite.bearing.calibration_cli import weights_from_params
+from theodolite.bearing.calibration import weights_from_params
 from theodolite.bearing.scene import Robot
 from theodolite.bearing.weights import Weights
 from theodolite.cli import main
-
-REPO = Path(__file__).resolve().parents[1]
+from theodolite.errors import TheodoliteError
 
 
 def simulated(seed: int = 2) -> dataset.Dataset:
     rng = np.random.default_rng(seed)
     return dataset.simulate(Robot.from_seed(seed), plans.get_plan("paper"), 2, rng=rng)
-
-
-@pytest.fixture(scope="module")
-def kernel_library():
-    """The firmware's bearing kernel built as a host shared library."""
-    proc = subprocess.run(
-        ["make", "-s", "-C", str(REPO / "firmware-avr"), "host-lib"], capture_output=True, text=True
-    )
-    if proc.returncode != 0:
-        pytest.fail(f"make -C firmware-avr host-lib failed:\n{proc.stdout}{proc.stderr}")
 
 
 @pytest.mark.host
@@ -65,8 +52,8 @@ def test_bad_dataset_names_line_and_column(tmp_path, capsys):
     assert err.strip() == f"error: {path}:2:11: column ir8: 'x' is not a number"
 
 
-@pytest.mark.cfw
-def test_float_model_and_kernel_agree_within_0_02_deg(kernel_library):
+@pytest.mark.host
+def test_float_model_and_kernel_agree_within_0_02_deg():
     """Where every weight in use is well resolved, the float model is the kernel to 0.02 deg.
 
     Not for every fit: the kernel rounds its coefficient rows to int16 relative to the
@@ -81,8 +68,8 @@ def test_float_model_and_kernel_agree_within_0_02_deg(kernel_library):
         assert evaluate.agreement_deg(ds, weights_from_params(fit.params, "eta")) < 0.02
 
 
-@pytest.mark.cfw
-def test_kernel_and_float_model_give_the_same_fitness_for_fitted_weights(kernel_library):
+@pytest.mark.host
+def test_kernel_and_float_model_give_the_same_fitness_for_fitted_weights():
     """What the optimisers minimise (float J) is what the firmware will achieve (kernel J)."""
     for seed in (2, 4, 5):
         ds = simulated(seed)
@@ -94,9 +81,18 @@ def test_kernel_and_float_model_give_the_same_fitness_for_fitted_weights(kernel_
             assert evaluate.agreement_deg(ds, weights) < 0.2
 
 
-@pytest.mark.cfw
-def test_kernel_engine_scores_like_the_float_model(kernel_library):
+@pytest.mark.host
+def test_kernel_engine_scores_like_the_float_model():
     ds = simulated()
     k, f = evaluate.evaluate(ds, None, "kernel"), evaluate.evaluate(ds, None, "float")
     assert k.engine == "kernel"
     assert k.rms == pytest.approx(f.rms, abs=0.02)
+
+
+@pytest.mark.host
+def test_auto_engine_is_the_kernel_and_unknown_engines_are_refused():
+    """The kernel is numpy in the package: no library to build, so "auto" always means it."""
+    assert evaluate.resolve_engine("auto") == "kernel"
+    assert evaluate.evaluate(simulated(), None).engine == "kernel"
+    with pytest.raises(TheodoliteError, match="unknown"):
+        evaluate.resolve_engine("fixed")

@@ -1,33 +1,118 @@
-"""The firmware's bearing kernel on the host (ctypes): C checks, accuracy and the batch API."""
+"""The firmware's bearing kernel on the host: the numpy twin, its accuracy and the batch API,
+and the twin checked bit for bit against the C (build/host/libbearing.so through ctypes)."""
 
 from __future__ import annotations
 
+import math
+import re
+
 import numpy as np
 import pytest
-from conftest import make
+from conftest import REPO, make
 
-pytestmark = pytest.mark.cfw
+from theodolite.bearing import kernel
+from theodolite.bearing.weights import PSI_DEG, SENSORS, Weights
+
+LSB = 1 / kernel.WEIGHT_SCALE
+W_TOP = 2.0 - LSB  # the largest weight below 2.0
 
 
 @pytest.fixture(scope="module")
-def kernel():
+def ckernel():
+    """The C kernel built from the checkout (make -C firmware-avr host-lib)."""
     make("firmware-avr", "host-lib")
-    from theodolite.bearing import kernel
+    from theodolite.dev import ckernel
 
-    return kernel
+    return ckernel
 
 
+def c_table(source: str, name: str) -> list[int]:
+    """The integers of a `static const ... name[N] PROGMEM = { ... };` table in a C file."""
+    text = (REPO / "firmware-avr" / "src" / source).read_text()
+    body = re.search(rf"{name}\[\w+\] PROGMEM = \{{(.*?)\}};", text, re.S)
+    assert body, f"{name} not found in {source}"
+    return [int(v) for v in re.findall(r"\d+", body.group(1))]
+
+
+def assert_same(twin, ref, what=""):
+    for field, a, b in zip(("angle", "status", "centre"), twin, ref, strict=True):
+        assert a.dtype == b.dtype, field
+        bad = np.flatnonzero(a != b)
+        assert bad.size == 0, f"{what}{field} differs on {bad.size} rows, first {bad[:5]}"
+
+
+def random_weights(rng: np.random.Generator, window: str) -> Weights:
+    """Weights uniform in [0, 2] with some pinned to the ends (0, 2 - 1 LSB, 2)."""
+    eta, lam = rng.uniform(0, 2, SENSORS), rng.uniform(0, 2, SENSORS)
+    for v in (eta, lam):
+        pick = rng.random(SENSORS)
+        v[pick < 0.1] = 0.0
+        v[(pick >= 0.1) & (pick < 0.2)] = W_TOP
+        v[(pick >= 0.2) & (pick < 0.25)] = 2.0
+    return Weights(tuple(eta), tuple(lam), window)
+
+
+def edge_vectors() -> np.ndarray:
+    """All zero, all at/below the threshold, maxima, single sensors, opposite pairs."""
+    rows = [[0] * 8, [7] * 8, [8] * 8, [4095] * 8, [7, 8] * 4, [4095, 0] * 4, [0, 4095] * 4]
+    for i in range(SENSORS):
+        for v in (1, 7, 8, 9, 600, 4094, 4095):
+            row = [0] * 8
+            row[i] = v
+            rows.append(row)
+            rows.append([4095 if j != i else 0 for j in range(8)])
+        for v in (8, 4095):
+            row = [0] * 8
+            row[i] = row[(i + 4) % 8] = v  # opposite sensors: x and y can cancel
+            rows.append(row)
+            row = [0] * 8
+            row[(i + 2) % 8] = row[(i - 2) % 8] = v  # the window's +-90 deg pair
+            rows.append(row)
+    return np.array(rows)
+
+
+EDGE_WEIGHTS = [
+    Weights.defaults(),
+    Weights((0.0,) * 8, (1.0,) * 8),  # every coefficient 0: no neighbour however bright
+    Weights((W_TOP,) * 8, (W_TOP,) * 8),
+    Weights((2.0,) * 8, (2.0,) * 8),
+    Weights((1.0,) * 8, (0.0,) * 8),  # every sensor at the centre's angle
+    Weights((LSB,) * 8, (1.0,) * 8),  # the smallest eta: the common scale does all the work
+    Weights((0.0, W_TOP, 0.0, W_TOP, 0.0, W_TOP, 0.0, W_TOP), (W_TOP, 0.0) * 4),
+    Weights((LSB, W_TOP) * 4, (2.0, LSB) * 4),
+    # lambda codes whose CORDIC cos or sin rounds a tie from Q1.30 to Q15 (+2^14 >> 15)
+    Weights((1.0, W_TOP) * 4, tuple(c * LSB for c in (67, 134, 16317, 32634, 32701, 0, 1, 32768))),
+]
+
+
+# --- the numpy kernel alone -------------------------------------------------------------------
+
+
+@pytest.mark.host
+def test_constant_tables_are_the_c_tables_and_follow_their_formulas():
+    assert list(kernel.ATAN_TABLE) == c_table("bearing.c", "atan_table")
+    assert list(kernel.CORDIC_ATAN) == c_table("bearing_model.c", "cordic_atan")
+    assert kernel.ATAN_TABLE == tuple(
+        round(math.atan(i / 64) * 4 * 32768 / math.pi) for i in range(65)
+    )
+    assert kernel.CORDIC_ATAN == tuple(
+        round(math.atan(2.0**-i) / (2 * math.pi) * 2**32) for i in range(22)
+    )
+    gain = math.prod(1 / math.sqrt(1 + 2.0 ** (-2 * i)) for i in range(22))
+    assert kernel.CORDIC_GAIN_Q30 == round(gain * 2**30)
+
+
+@pytest.mark.host
 @pytest.mark.parametrize("window", ["front", "rotating"])
-def test_kernel_is_within_the_error_target_on_neighbour_vectors(kernel, window):
+def test_kernel_is_within_the_error_target_on_neighbour_vectors(window):
     result = kernel.accuracy(10_000, window, "scene", seed=3)
     assert result["valid"] > 9_000
     assert result["max_err_deg"] <= 0.02
     assert result["rms_err_deg"] <= 0.005
 
 
-def test_a_single_sensor_reads_its_own_angle(kernel):
-    from theodolite.bearing.weights import PSI_DEG, Weights
-
+@pytest.mark.host
+def test_a_single_sensor_reads_its_own_angle():
     s = np.zeros((8, 8), dtype=np.int64)
     for i in range(8):
         s[i, i] = 600
@@ -37,27 +122,24 @@ def test_a_single_sensor_reads_its_own_angle(kernel):
     np.testing.assert_array_equal(deg, expected)
 
 
-def test_no_neighbour_rows_are_invalid_not_zero_degrees(kernel):
-    from theodolite.bearing.weights import Weights
-
+@pytest.mark.host
+def test_no_neighbour_rows_are_invalid_not_zero_degrees():
     s = np.array([[7] * 8, [0] * 8, [0, 0, 300, 0, 0, 0, 0, 0]])
     deg, valid = kernel.bearing_batch(s, Weights.defaults())
     assert valid.tolist() == [False, False, True]
     assert deg[2] == pytest.approx(90.0)
 
 
-def test_lambda_moves_the_sensor_angle(kernel):
-    from theodolite.bearing.weights import Weights
-
+@pytest.mark.host
+def test_lambda_moves_the_sensor_angle():
     w = Weights.defaults()
     moved = Weights(w.eta, (1.0, 1.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0))  # IR3 at 45 deg
     deg, _ = kernel.bearing_batch(np.array([[0, 0, 500, 0, 0, 0, 0, 0]]), moved)
     assert deg[0] == pytest.approx(45.0, abs=0.01)
 
 
-def test_quantize_gives_the_stored_q14_values(kernel):
-    from theodolite.bearing.weights import Weights
-
+@pytest.mark.host
+def test_quantize_gives_the_stored_q14_values():
     w = Weights((0.1,) * 8, (2.0, 0.0, 1.99999, 1.0, 0.5, 0.3333, 1.5, 1e-9))
     q = kernel.quantize(w)
     for v in q.eta + q.lam:
@@ -67,9 +149,8 @@ def test_quantize_gives_the_stored_q14_values(kernel):
     assert kernel.quantize(q) == q
 
 
-def test_batch_of_100k_rows_is_one_call(kernel):
-    from theodolite.bearing.weights import Weights
-
+@pytest.mark.host
+def test_batch_of_100k_rows_is_one_call():
     rng = np.random.default_rng(0)
     s = rng.integers(0, 1024, (100_000, 8))
     deg, valid = kernel.bearing_batch(s, Weights.defaults())
@@ -78,12 +159,116 @@ def test_batch_of_100k_rows_is_one_call(kernel):
     assert np.all((deg >= -180) & (deg < 180))
 
 
-def test_bad_intensities_are_refused(kernel):
-    from theodolite.bearing.weights import Weights
+@pytest.mark.host
+def test_empty_batch_gives_empty_arrays():
+    angle, status, centre = kernel.bearing_batch_raw(
+        np.zeros((0, 8), dtype=int), Weights.defaults()
+    )
+    assert angle.shape == status.shape == centre.shape == (0,)
+    assert (angle.dtype, status.dtype, centre.dtype) == (np.int16, np.uint8, np.uint8)
 
+
+@pytest.mark.host
+def test_bad_intensities_are_refused():
     with pytest.raises(kernel.KernelError, match="shape"):
         kernel.bearing_batch(np.zeros((3, 5), dtype=int), Weights.defaults())
     with pytest.raises(kernel.KernelError, match="integer counts"):
         kernel.bearing_batch(np.full((1, 8), 0.5), Weights.defaults())
     with pytest.raises(kernel.KernelError, match=r"0\.\.4095"):
         kernel.bearing_batch(np.full((1, 8), 5000), Weights.defaults())
+
+
+# --- the numpy kernel against the C, bit for bit ----------------------------------------------
+
+
+@pytest.mark.cfw
+@pytest.mark.parametrize("window", ["front", "rotating"])
+def test_numpy_kernel_is_the_c_kernel_bit_for_bit(ckernel, window):
+    """>= 100,000 vectors over both windows: uniform counts, neighbour scenes, small counts
+    about the threshold, edge rows; weights uniform in [0, 2] and pinned to the ends."""
+    rng = np.random.default_rng(20 if window == "front" else 21)
+    edges = edge_vectors()
+    checked = 0
+    for _ in range(4):
+        s = np.concatenate(
+            [
+                rng.integers(0, 4096, (8_000, SENSORS)),
+                kernel.scene_vectors(4_000, window, rng),
+                rng.integers(0, 13, (1_000, SENSORS)),
+                edges,
+            ]
+        )
+        weights = random_weights(rng, window)
+        assert_same(kernel.bearing_batch_raw(s, weights), ckernel.c_bearing_batch_raw(s, weights))
+        checked += len(s)
+    for weights in EDGE_WEIGHTS:
+        weights = Weights(weights.eta, weights.lam, window)
+        s = np.concatenate([edges, rng.integers(0, 4096, (500, SENSORS))])
+        assert_same(
+            kernel.bearing_batch_raw(s, weights), ckernel.c_bearing_batch_raw(s, weights), weights
+        )
+        checked += len(s)
+    assert checked >= 50_000  # per window: >= 100,000 over both
+
+
+@pytest.mark.cfw
+def test_model_load_is_the_c_on_thousands_of_weight_sets(ckernel):
+    """bearing_model_load's rows, and the angles they give on a fixed batch, for 3000 sets."""
+    rng = np.random.default_rng(7)
+    batch = np.concatenate([rng.integers(0, 4096, (48, SENSORS)), edge_vectors()[:16]])
+    batch = batch.astype(np.uint16)
+    for i in range(3000):
+        weights = random_weights(rng, "rotating" if i % 2 else "front")
+        eta, lam = kernel.weight_codes(weights)
+        rows = kernel.model_rows(eta, lam)
+        np.testing.assert_array_equal(rows, ckernel.c_model_rows(eta, lam), err_msg=str(weights))
+        window = kernel.WINDOW_CODES[weights.window]
+        assert_same(
+            kernel.bearing_compute(rows, window, batch),
+            ckernel.c_bearing_batch_raw(batch, weights),
+            f"{weights}: ",
+        )
+
+
+@pytest.mark.cfw
+def test_cordic_and_atan2_are_the_c(ckernel):
+    """The two building blocks over their whole input range, beyond what the kernel feeds."""
+    rng = np.random.default_rng(11)
+    q = kernel.BAM32_QUARTER
+    angles = [0, q - 1, q, q + 1, -q - 1, -q, -q + 1, 0x80000000, 0xFFFFFFFF, 1 << 31 | 1]
+    angles += [int(a) for a in rng.integers(0, 1 << 32, 3000, dtype=np.uint64)]
+    assert [kernel.cordic(a) for a in angles] == [ckernel.c_cordic(a) for a in angles]
+
+    # Not -2^31: the C's abs overflows there (UB); the kernel's sums stay below 2^30.
+    big = (1 << 31) - 1
+    ends = [0, 1, -1, 255, 0x7FFFFF, 0x800000, -0x800000, 0xFFFFFF, 1 << 24, big, -big]
+    pairs = [(y, x) for y in ends for x in ends]
+    for scale in (1 << 8, 1 << 16, 1 << 24, big):
+        v = rng.integers(-scale, scale + 1, (2000, 2))
+        pairs += [(int(y), int(x)) for y, x in v]
+    ys, xs = np.array(pairs).T
+    twin = kernel.atan2_bam16(ys, xs)
+    ref = np.array([ckernel.c_atan2(y, x) for y, x in pairs], dtype=np.int16)
+    np.testing.assert_array_equal(twin, ref)
+
+
+@pytest.mark.cfw
+def test_command_counts_the_bit_exact_vectors(ckernel, capsys):
+    assert ckernel.main(["--vectors", "2000"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert "numpy kernel = C kernel bit for bit on 8000 of 8000 vectors" in lines
+    assert re.fullmatch(r"max_err_deg=[0-9.]+ rms_err_deg=[0-9.]+", lines[-1])
+
+
+@pytest.mark.cfw
+def test_missing_library_says_how_to_build_it(ckernel, tmp_path, monkeypatch):
+    fake = tmp_path / "checkout"
+    for name in ckernel.checkout.MARKERS:
+        (fake / name).mkdir(parents=True)
+    ckernel._library.cache_clear()
+    monkeypatch.setattr(ckernel.checkout, "_override", fake)
+    try:
+        with pytest.raises(ckernel.KernelLibraryMissing, match="run make -C firmware-avr host-lib"):
+            ckernel.c_bearing_batch_raw(np.zeros((1, 8), dtype=int), Weights.defaults())
+    finally:
+        ckernel._library.cache_clear()

@@ -22,7 +22,7 @@ achieved=$(echo "$rate" | sed -n 's/.*achieved_hz=\([0-9.]*\).*/\1/p')
 bound=$(awk -v f=$F_CPU -v p=$ADC_PRESCALER -v c=$ADC_CLOCKS -v n=$SETS_CONVERSIONS \
     'BEGIN { printf "%.2f", f / p / c / n }')
 
-acc=$(timeout 300 "$PY" -m theodolite.bearing.kernel --vectors 100000)
+acc=$(timeout 300 "$PY" -m theodolite.dev.ckernel --vectors 100000)
 max_err=$(echo "$acc" | tail -1 | sed -n 's/.*max_err_deg=\([0-9.]*\).*/\1/p')
 
 sizes=$(avr-size -A "$BUILD/mona.elf")

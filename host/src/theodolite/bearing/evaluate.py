@@ -1,7 +1,7 @@
 """Scoring weights on a dataset: J, RMS, per-angle mean errors, cell tables.
 
-Two engines compute the bearings: "kernel", the firmware's own fixed-point code through
-theodolite.bearing.kernel (what the robot will report), and "float", the float64 model of
+Two engines compute the bearings: "kernel", the firmware's fixed-point arithmetic bit for bit
+(theodolite.bearing.kernel, what the robot will report), and "float", the float64 model of
 Eq. 3 that the optimisers use. `agreement_deg` measures how far apart they are.
 """
 
@@ -20,20 +20,11 @@ ENGINES = ("auto", "kernel", "float")
 PAPER_ANGLE_ORDER = (0.0, 15.0, 30.0, -15.0, -30.0)  # column order of Tables 4, 6 and 10
 
 
-def kernel_available() -> bool:
-    from theodolite.bearing import kernel
-
-    return kernel.LIBRARY.exists()
-
-
 def resolve_engine(engine: str) -> str:
-    if engine == "auto":
-        return "kernel" if kernel_available() else "float"
-    if engine == "kernel" and not kernel_available():
-        from theodolite.bearing import kernel
-
-        raise TheodoliteError(f"{kernel.LIBRARY} is missing: run make -C firmware-avr host-lib")
-    return engine
+    """The engine `engine` names: "auto" is the kernel, which the package always has."""
+    if engine not in ENGINES:
+        raise TheodoliteError(f"engine {engine!r} is unknown: use one of {', '.join(ENGINES)}")
+    return "kernel" if engine == "auto" else engine
 
 
 def estimate(intensities, weights: Weights, engine: str = "auto") -> tuple[np.ndarray, np.ndarray]:

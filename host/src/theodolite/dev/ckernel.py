@@ -1,0 +1,169 @@
+"""The firmware's C bearing kernel through ctypes: the reference the numpy kernel is proved on.
+
+`make -C firmware-avr host-lib` builds the checkout's firmware-avr/build/host/libbearing.so
+from the same two C files the firmware links (bearing.c, bearing_model.c). The core package
+computes bearings with its numpy twin (theodolite.bearing.kernel); this module runs the C so
+tests and `python -m theodolite.dev.ckernel` can check the twin bit for bit.
+
+`python -m theodolite.dev.ckernel --vectors 100000` (part of `make -C firmware-avr bench`)
+prints the kernel's accuracy against float64 and how many vectors the two kernels agree on;
+its last line is machine-readable: `max_err_deg=E rms_err_deg=E`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import sys
+from functools import cache
+
+import numpy as np
+
+from theodolite.bearing import kernel
+from theodolite.bearing.weights import SENSORS, WINDOWS, Weights
+from theodolite.dev import checkout
+from theodolite.errors import TheodoliteError
+
+
+class KernelLibraryMissing(TheodoliteError):
+    """The checkout's libbearing.so has not been built."""
+
+
+class _Weights(ctypes.Structure):  # bearing_weights_t
+    _fields_ = [
+        ("eta", ctypes.c_uint16 * SENSORS),
+        ("lam", ctypes.c_uint16 * SENSORS),
+        ("window", ctypes.c_uint8),
+    ]
+
+
+class _Model(ctypes.Structure):  # bearing_model_t
+    _fields_ = [("row", (ctypes.c_int16 * kernel.ROW) * SENSORS), ("window", ctypes.c_uint8)]
+
+
+@cache
+def _library() -> ctypes.CDLL:
+    path = checkout.find("the C kernel").kernel_library
+    if not path.exists():
+        raise KernelLibraryMissing(f"{path} is missing: run make -C firmware-avr host-lib")
+    lib = ctypes.CDLL(str(path))
+    ptr = np.ctypeslib.ndpointer
+    lib.bearing_compute_batch.argtypes = [
+        ctypes.POINTER(_Weights),
+        ptr(np.uint16, flags="C_CONTIGUOUS"),
+        ctypes.c_uint32,
+        ptr(np.int16, flags="C_CONTIGUOUS"),
+        ptr(np.uint8, flags="C_CONTIGUOUS"),
+        ptr(np.uint8, flags="C_CONTIGUOUS"),
+    ]
+    lib.bearing_compute_batch.restype = None
+    lib.bearing_model_load.argtypes = [ctypes.POINTER(_Model), ctypes.POINTER(_Weights)]
+    lib.bearing_model_load.restype = None
+    lib.bearing_cordic.argtypes = [
+        ctypes.c_uint32,
+        ctypes.POINTER(ctypes.c_int32),
+        ctypes.POINTER(ctypes.c_int32),
+    ]
+    lib.bearing_cordic.restype = None
+    lib.bearing_atan2.argtypes = [ctypes.c_int32, ctypes.c_int32]
+    lib.bearing_atan2.restype = ctypes.c_int16
+    return lib
+
+
+def _c_weights(eta, lam, window: str) -> _Weights:
+    cw = _Weights((ctypes.c_uint16 * SENSORS)(*eta), (ctypes.c_uint16 * SENSORS)(*lam))
+    cw.window = kernel.WINDOW_CODES[window]
+    return cw
+
+
+def c_bearing_batch_raw(intensities, weights: Weights) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """angle (bam16 int16), status (uint8) and window centre (uint8) per row, from one C call."""
+    s = kernel.check_counts(intensities)
+    n = s.shape[0]
+    cw = _c_weights(*kernel.weight_codes(weights), weights.window)
+    angle = np.zeros(n, dtype=np.int16)
+    status = np.zeros(n, dtype=np.uint8)
+    centre = np.zeros(n, dtype=np.uint8)
+    if n:
+        _library().bearing_compute_batch(ctypes.byref(cw), s, n, angle, status, centre)
+    return angle, status, centre
+
+
+def c_model_rows(eta, lam) -> np.ndarray:
+    """bearing_model_load's (8, 9) int16 rows for Q2.14 codes eta and lambda."""
+    model = _Model()
+    cw = _c_weights(eta, lam, "front")
+    _library().bearing_model_load(ctypes.byref(model), ctypes.byref(cw))
+    return np.ctypeslib.as_array(model.row).copy()
+
+
+def c_cordic(angle_bam32: int) -> tuple[int, int]:
+    """bearing_cordic: cos and sin (Q1.30) of an angle in bam32."""
+    c, s = ctypes.c_int32(), ctypes.c_int32()
+    _library().bearing_cordic(angle_bam32 & 0xFFFFFFFF, ctypes.byref(c), ctypes.byref(s))
+    return c.value, s.value
+
+
+def c_atan2(y: int, x: int) -> int:
+    """bearing_atan2(y, x) in bam16."""
+    return _library().bearing_atan2(y, x)
+
+
+def compare(n: int, window: str, domain: str, seed: int = 0) -> dict:
+    """kernel.accuracy's figures for the numpy kernel plus `bit_exact`: rows where angle,
+    status and centre equal the C kernel's."""
+    s, weights = kernel.accuracy_inputs(n, window, domain, seed)
+    twin = kernel.bearing_batch_raw(s, weights)
+    ref = c_bearing_batch_raw(s, weights)
+    same = np.logical_and.reduce([a == b for a, b in zip(twin, ref, strict=True)])
+    stats = kernel.error_stats(s, weights, *twin)
+    return {"window": window, "domain": domain, "vectors": n, **stats, "bit_exact": int(same.sum())}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m theodolite.dev.ckernel",
+        description="Accuracy of the firmware's fixed-point bearing kernel against float64 "
+        "(Eq. 3 with the stored weights), and the numpy kernel checked bit for bit against "
+        "the C (make -C firmware-avr host-lib). The last line is machine-readable.",
+    )
+    parser.add_argument("--vectors", type=int, default=100_000, help="vectors per row")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    try:
+        rows = [
+            compare(args.vectors, window, domain, args.seed)
+            for domain in ("scene", "uniform")
+            for window in WINDOWS
+        ]
+    except TheodoliteError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(
+        f"{'window':9} {'domain':8} {'vectors':>8} {'valid':>8} {'max_deg':>9} {'rms_deg':>9} "
+        f"{'bit_exact':>9}"
+    )
+    for r in rows:
+        print(
+            f"{r['window']:9} {r['domain']:8} {r['vectors']:8d} {r['valid']:8d} "
+            f"{r['max_err_deg']:9.5f} {r['rms_err_deg']:9.5f} {r['bit_exact']:9d}"
+        )
+    total = sum(r["vectors"] for r in rows)
+    exact = sum(r["bit_exact"] for r in rows)
+    print(f"numpy kernel = C kernel bit for bit on {exact} of {total} vectors")
+    scene = [r for r in rows if r["domain"] == "scene"]
+    print(
+        f"max_err_deg={max(r['max_err_deg'] for r in scene):.5f} "
+        f"rms_err_deg={max(r['rms_err_deg'] for r in scene):.5f}"
+    )
+    if exact != total:
+        print(
+            f"error: the numpy kernel differs from the C on {total - exact} vectors",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
