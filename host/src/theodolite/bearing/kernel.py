@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -193,7 +194,7 @@ def window_sums(rows: np.ndarray, s: np.ndarray, centre: np.ndarray | None):
     s = s.astype(np.int32)
     if centre is None:
         win = [s[:, o & 7] for o in WINDOW_OFFSETS]  # sensors c, c+1, c-1, c+2, c-2
-        k = [int(v) for v in rows[0]]
+        k: list[Any] = [int(v) for v in rows[0]]
     else:
         flat, base, c = s.ravel(), np.arange(0, s.size, SENSORS), centre.astype(np.intp)
         win = [flat[base + ((c + o) & 7)] for o in WINDOW_OFFSETS]

@@ -219,6 +219,7 @@ def fit_lsq(angles_deg, intensities, mode: str, seed: int = 0, starts: int = LSQ
         j = _j(angles_deg, intensities, params, mode)
         if best is None or j < best[1]:
             best = (params, j)
+    assert best is not None  # begin is never empty
     return FitResult(best[0], best[1], evaluations, len(begin))
 
 

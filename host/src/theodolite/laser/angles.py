@@ -153,4 +153,5 @@ class FixAssembler:
         self._fresh.clear()
         angles = geometric_angles(self._latest, self.setup)
         pos = triangulate(angles[0], angles[1], angles[2], self.setup.baseline_mm)
-        return Fix(np.asarray(pos), angles, tuple(self._latest[i] for i in range(3)))
+        latest = self._latest
+        return Fix(np.asarray(pos), angles, (latest[0], latest[1], latest[2]))

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 from theodolite.protocol import messages
 from theodolite.protocol.ccpu_spec import PROTOCOL
@@ -180,7 +181,9 @@ class CcpuFrameReader:
             self.stats.seq_gaps += (seq - self._last_seq - 1) % 256
         self._last_seq = seq
         self.stats.frames += 1
-        f = {k: tuple(v) if isinstance(v, list | tuple) else v for k, v in msg.fields.items()}
+        f: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list | tuple) else v for k, v in msg.fields.items()
+        }
         if msg.name == "CAPTURE":
             self.stats.captures += 1
             return Capture(seq=seq, **f)

@@ -102,7 +102,7 @@ def triangulate(phi_a, phi_c, phi_d, baseline_mm, *, min_angle_rad: float = MIN_
     return out
 
 
-def forward_angles(points_mm, baseline_mm):
+def forward_angles(points_mm, baseline_mm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points (..., 3) in mm -> (phi_a, phi_c, phi_d) in radians: the measurement model."""
     p = np.asarray(points_mm, dtype=float)
     if p.shape[-1:] != (3,):

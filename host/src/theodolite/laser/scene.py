@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -133,7 +134,7 @@ class SceneConfig:
     @classmethod
     def typical(cls, **changes) -> SceneConfig:
         """Noise as a good bench setup would have it."""
-        base = dict(
+        base: dict[str, Any] = dict(
             wobble=0.003,
             encoder_jitter_counts=0.02,
             photo_jitter_s=0.1e-6,
