@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PYTEST_MARKERS ?= not slow
 
-.PHONY: help deps test test-all protocol firmware sim fpga-lint lint format demo bench clean
+.PHONY: help deps test test-all protocol firmware sim fpga-lint lint format wheel demo bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 12
@@ -31,13 +31,18 @@ sim: deps ## build the virtual Mona board (simavr harness)
 fpga-lint: deps ## verilator --lint-only -Wall over fpga/rtl
 	@$(MAKE) --no-print-directory -C fpga lint
 
-lint: deps fpga-lint ## ruff, generated-file freshness and Verilog lint
+lint: deps fpga-lint ## ruff, mypy over the core library, generated-file freshness, Verilog lint
 	@$(VENV)/bin/ruff check .
 	@$(VENV)/bin/ruff format --check .
+	@cd host && ../$(VENV)/bin/mypy
 	@$(PY) -m theodolite.dev.codegen --check
 
 format: deps ## apply ruff format
 	@$(VENV)/bin/ruff format .
+
+wheel: deps ## the host package as a wheel in dist/, for a lab machine without the checkout
+	@rm -rf dist && $(PY) -m pip wheel -q --no-deps --no-build-isolation -w dist ./host
+	@ls dist/*.whl
 
 demo: deps ## the main job on the simulators, step by step; outputs in demo-out/ (<= 5 min)
 	@$(PY) -m theodolite.dev.demo --out demo-out
@@ -48,4 +53,4 @@ bench: deps ## every subsystem's benchmark; bench-out/REPORT.md and report.json
 clean: ## remove build outputs (keeps .venv)
 	@$(MAKE) --no-print-directory -C firmware-avr clean
 	@$(MAKE) --no-print-directory -C fpga clean
-	@rm -rf sim-hdl/sim_build .pytest_cache
+	@rm -rf sim-hdl/sim_build .pytest_cache dist

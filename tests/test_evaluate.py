@@ -32,7 +32,7 @@ def test_default_is_eq_1_on_the_front_window():
 
 
 @pytest.mark.host
-def test_json_has_the_issue_keys(tmp_path, capsys):
+def test_json_has_the_documented_keys(tmp_path, capsys):
     path = tmp_path / "d.csv"
     dataset.write_csv(path, simulated())
     assert main(["bearing", "evaluate", str(path), "--json", "--engine", "float"]) == 0

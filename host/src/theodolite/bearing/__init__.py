@@ -1,1 +1,2 @@
-"""Mona IR bearing system: the board client, and (with later issues) calibration and tools."""
+"""Mona IR bearing system: the board client, datasets, the bearing model and kernel, calibration,
+evaluation, EEPROM images and the paper's figures."""

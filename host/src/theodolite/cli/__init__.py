@@ -37,7 +37,10 @@ GROUPS = {  # group: (help, the module that registers its commands)
         "start the simulators that stand in for hardware (needs the checkout)",
         "theodolite.cli.sim",
     ),
-    "bench": ("benchmarks: measure and print the figures the issues name", "theodolite.cli.bench"),
+    "bench": (
+        "benchmarks: measure the project's figures and print them beside their targets",
+        "theodolite.cli.bench",
+    ),
     "examples": ("the example files that ship with the package", "theodolite.cli.examples"),
 }
 EXIT_ERROR = 1  # a TheodoliteError: bad input, a missing file, a device that does not answer

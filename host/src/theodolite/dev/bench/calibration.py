@@ -1,4 +1,4 @@
-"""`theodolite bench calibration`: the figures issue 4 names (docs/bearing-calibration.md).
+"""`theodolite bench calibration`: the calibration figures (docs/bearing-calibration.md).
 
 1. The paper protocol (100 repetitions x 50 generations x population 100, M = 400, eta
    mode) with theodolite's vectorised GA and with DEAP running the same operators on the

@@ -1,4 +1,4 @@
-"""What each benchmark's machine-readable last line means: targets from the issues, anchors
+"""What each benchmark's machine-readable last line means: the project's targets, anchors
 from the paper, the thesis, or a baseline measured in the same run."""
 
 from __future__ import annotations

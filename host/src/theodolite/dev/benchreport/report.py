@@ -32,28 +32,28 @@ class Suite:
 SUITES = [
     Suite(
         "firmware",
-        "Mona firmware in simavr (issue 3)",
+        "Mona firmware in simavr",
         ["make", "--no-print-directory", "-C", "firmware-avr", "bench"],
         [],
         900,
     ),
     Suite(
         "calibration",
-        "bearing calibration (issue 4)",
+        "bearing calibration",
         [PY, "-m", "theodolite.cli", "bench", "calibration"],
         ["--robots", "1", "--deap-repeats", "1"],
         1800,
     ),
     Suite(
         "ccpu",
-        "CCPU Verilog and FPGA builds (issue 5)",
+        "CCPU Verilog and FPGA builds",
         [PY, "-m", "theodolite.cli", "bench", "ccpu"],
         ["--no-fpga", "--fixes", "2", "--no-icarus-speed"],
         3600,
     ),
     Suite(
         "laser",
-        "laser host tools (issue 6)",
+        "laser host tools",
         [PY, "-m", "theodolite.cli", "bench", "laser"],
         ["--quick"],
         900,
@@ -127,12 +127,12 @@ def markdown(records: list[dict], quick: bool, wall: float) -> str:
     lines = ["# theodolite benchmark report", ""]
     if quick:
         lines += [
-            "**Quick run** (--quick): smoke settings, not the figures the issues ask for.",
+            "**Quick run** (--quick): smoke settings, not the figures of record.",
             "",
         ]
     lines += [
         "Every figure below was printed by the command named above its table, in this run "
-        "(`make bench`). Target: the issue's; anchor: the paper's, the thesis's, or a baseline "
+        "(`make bench`). Target: the project's; anchor: the paper's, the thesis's, or a baseline "
         f"measured in the same run. Total {wall:.0f} s.",
         "",
     ]
