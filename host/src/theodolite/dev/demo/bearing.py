@@ -73,9 +73,9 @@ def label(mode: str, optimizer: str) -> str:
 
 
 def build_firmware() -> str:
-    """make -C firmware-avr all sim host-lib: the ELF, the simavr harness, the host kernel."""
+    """make -C firmware-avr all sim: the ELF and the simavr harness."""
     firmware = checkout.find("the demo").firmware_dir
-    cmd = ["make", "--no-print-directory", "-C", str(firmware), "all", "sim", "host-lib"]
+    cmd = ["make", "--no-print-directory", "-C", str(firmware), "all", "sim"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT_S)
     except subprocess.TimeoutExpired:
