@@ -13,7 +13,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import differential_evolution, least_squares, nnls
 
 from theodolite.bearing import model
 from theodolite.bearing.model import FRONT, PSI_FRONT_RAD
@@ -62,6 +61,8 @@ def linear_eta(angles_deg, intensities, lam=None) -> np.ndarray:
     toward = (s * np.cos(a[None, :] - t) / norm).mean(axis=0, keepdims=True)
     a_aug = np.vstack([rows, SUM_WEIGHT * toward])
     b_aug = np.concatenate([np.zeros(len(rows)), [SUM_WEIGHT]])
+    from scipy.optimize import nnls  # scipy on first use: the CLI starts without it
+
     eta, _ = nnls(a_aug, b_aug)
     return _normalise(eta)
 
@@ -152,6 +153,8 @@ def _trf(res: _AngularResiduals, eta, lam) -> tuple[np.ndarray, np.ndarray, int]
     x0 = np.clip(res.pack(eta, lam), low, high)
     if x0.size == 0:
         return (*res.unpack(x0), 0)
+    from scipy.optimize import least_squares
+
     sol = least_squares(
         res.residuals,
         x0,
@@ -254,6 +257,8 @@ def fit_de(
         count["gen"] += 1
         if progress:
             progress(count["gen"], DE_MAXITER)
+
+    from scipy.optimize import differential_evolution
 
     sol = differential_evolution(
         batch,
