@@ -10,15 +10,9 @@ import time
 
 import pytest
 
+from theodolite.laser.feed_server import CLIENT_BACKLOG_LINES, FeedError, FixServer, parse_serve
 from theodolite.laser.live_plot import LiveView
-from theodolite.laser.track import (
-    CLIENT_BACKLOG_LINES,
-    FixServer,
-    SessionLog,
-    TrackError,
-    parse_serve,
-    read_log,
-)
+from theodolite.laser.session_log import LogError, SessionLog, read_log
 
 pytestmark = pytest.mark.host
 
@@ -47,7 +41,7 @@ def read_lines(sock, count):
 def test_parse_serve_defaults_to_loopback():
     assert parse_serve("5555") == ("127.0.0.1", 5555)
     assert parse_serve("0.0.0.0:80") == ("0.0.0.0", 80)
-    with pytest.raises(TrackError, match="PORT or HOST:PORT"):
+    with pytest.raises(FeedError, match="PORT or HOST:PORT"):
         parse_serve("localhost:http")
 
 
@@ -116,7 +110,7 @@ def test_session_log_is_partial_until_closed_and_replayable(tmp_path):
     assert header["setup"] == "setup text" and list(chunks) == [(1.5, b"\xc0\x01\x02")]
     log.close()
     assert path.exists() and not (tmp_path / "s.ndjson.partial").exists()
-    with pytest.raises(TrackError, match="exists"):
+    with pytest.raises(LogError, match="exists"):
         SessionLog(path, "", "sim")
 
 
@@ -129,7 +123,7 @@ def test_torn_last_line_is_ignored_and_foreign_files_refused(tmp_path):
         fh.write('{"t": 2.0, "rx": "61')
     assert list(read_log(path)[1]) == [(1.0, b"ab")]
     (tmp_path / "other.txt").write_text("hello\n")
-    with pytest.raises(TrackError, match="not a laser session log"):
+    with pytest.raises(LogError, match="not a laser session log"):
         read_log(tmp_path / "other.txt")
 
 
@@ -144,3 +138,14 @@ def test_live_view_draws_trace_and_saves_png(tmp_path):
     view.save_png(tmp_path / "v.png")
     view.close()
     assert (tmp_path / "v.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_serve_on_a_taken_port_says_so_in_one_line():
+    from theodolite.laser.feed_server import serve
+
+    taken = FixServer("127.0.0.1", 0)
+    try:
+        with pytest.raises(FeedError, match=r"cannot serve on 127\.0\.0\.1:\d+: "):
+            serve(f"{taken.address[1]}")
+    finally:
+        taken.close()

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from theodolite.dev.bench.laser import ideal_ccpu_frames, ideal_frames_for_angles
+from theodolite.laser.pipeline import Pipeline
 from theodolite.laser.setup import Setup
-from theodolite.laser.track import Pipeline
 
 pytestmark = pytest.mark.host
 
@@ -251,3 +251,91 @@ def test_track_sim_streams_fixes_from_the_verilog_and_logs_them(tmp_path):
     assert all(abs(f["position_mm"][0] - 1000.0) < 15.0 for f in fixes)  # Eq. 5.3 receiver bias
     assert fixes[-1]["revs_per_fix"] <= 1.2
     assert log.exists() and "0 CRC errors" in err
+
+
+def test_session_follows_each_lasers_pulses_reports_stats_and_stops_on_time():
+    import os
+
+    from theodolite.laser.angles import tracking_window
+    from theodolite.laser.frames import CcpuFrameReader
+    from theodolite.laser.reader import open_port
+    from theodolite.laser.session import TRACK_BAUD, SessionSettings, run_session
+    from theodolite.protocol import messages
+    from theodolite.protocol.ccpu_spec import PROTOCOL
+    from theodolite.protocol.slip import FrameDecoder
+
+    setup = ideal_setup()
+    master, slave = os.openpty()
+    frames = ideal_ccpu_frames(setup, [[900.0, 100.0, -200.0]])
+    stats: list[str] = []
+    try:
+        with open_port(os.ttyname(slave), TRACK_BAUD) as port:
+            os.write(master, b"".join(frames))  # waits in the pty until the reader reads it
+            out = io.StringIO()
+            settings = SessionSettings(mode="tracking", duration_s=1.2, stats_every_s=0.0)
+            result = run_session(port, Pipeline(setup, out=out), settings, on_stats=stats.append)
+        sent = read_until(master, lambda b: b.count(b"\xc0") >= 8, "SET_MODE and 3 SET_WINDOW")
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert result.fixes == 1 and result.error is None and not result.interrupted
+    assert "1 fixes" in result.summary and stats and all("fixes" in s for s in stats)
+    (fix,) = [json.loads(line) for line in out.getvalue().splitlines()]
+    assert fix["status"] == "ok"
+    commands = [
+        messages.decode(PROTOCOL, p, "to_device")
+        for p in FrameDecoder(PROTOCOL.max_payload).feed(sent)
+        if isinstance(p, bytes)
+    ]
+    assert [c.name for c in commands] == ["SET_MODE"] + ["SET_WINDOW"] * 3
+    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:]}
+    captures = [f for f in CcpuFrameReader().feed(b"".join(frames)) if hasattr(f, "laser")]
+    assert windows == {c.laser: tracking_window(c, setup, 2.0) for c in captures}
+
+
+def test_session_ends_with_the_error_of_a_port_that_goes_away():
+    import os
+    import threading
+    import time
+
+    from theodolite.laser.reader import open_port
+    from theodolite.laser.session import TRACK_BAUD, SessionSettings, run_session
+
+    master, slave = os.openpty()
+    name = os.ttyname(slave)
+    try:
+        with open_port(name, TRACK_BAUD) as port:
+            threading.Timer(0.2, os.close, (master,)).start()  # the device is unplugged
+            t0 = time.monotonic()
+            result = run_session(port, Pipeline(ideal_setup()), SessionSettings(duration_s=10))
+    finally:
+        os.close(slave)
+    assert time.monotonic() - t0 < 5.0
+    assert result.fixes == 0 and result.error.startswith(f"reading {name} failed")
+
+
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        ({"mode": "scan"}, "acquisition or tracking"),
+        ({"max_fixes": 0}, "--fixes must be at least 1"),
+        ({"duration_s": -1.0}, "--duration must be a positive time"),
+    ],
+)
+def test_session_settings_refuse_what_cannot_run(kwargs, message):
+    from theodolite.laser.session import SessionError, SessionSettings
+
+    with pytest.raises(SessionError, match=message):
+        SessionSettings(**kwargs)
+
+
+def test_a_recorded_stream_gives_the_same_fixes_in_one_call_as_chunk_by_chunk():
+    setup = ideal_setup()
+    stream = b"".join(ideal_ccpu_frames(setup, POINTS))
+    chunks = [(i * 0.01, stream[i : i + 50]) for i in range(0, len(stream), 50)]
+    one, two = io.StringIO(), io.StringIO()
+    Pipeline(setup, out=one).feed_all(chunks)
+    pipeline = Pipeline(setup, out=two)
+    for t, data in chunks:
+        pipeline.feed(t, data)
+    assert one.getvalue() == two.getvalue() and len(one.getvalue().splitlines()) == 3

@@ -1,11 +1,12 @@
-"""SerialTransport over pyserial's loop:// URL: framing round trip and the three timeout cases."""
+"""SerialPort and SerialTransport over pyserial's loop:// URL: raw bytes, framing round trip and
+the three timeout cases."""
 
 from __future__ import annotations
 
 import pytest
 
 from theodolite.protocol.slip import encode_frame
-from theodolite.transport import CorruptFrame, NoReply, SerialTransport, TransportError
+from theodolite.transport import CorruptFrame, NoReply, SerialPort, SerialTransport, TransportError
 
 pytestmark = pytest.mark.host
 
@@ -57,3 +58,18 @@ def test_trace_sees_both_directions():
         t.send(b"\x01\x02")
         t.receive(timeout=0.2)
     assert seen[0] == ">" and "<" in seen
+
+
+def test_serial_port_reads_what_arrived_and_nothing_after_its_timeout():
+    with SerialPort("loop://", timeout=0.01) as port:
+        port.write(b"\xc0abc")
+        got = b""
+        while len(got) < 4:
+            got += port.read()
+        assert got == b"\xc0abc"
+        assert port.read() == b""
+
+
+def test_serial_port_refuses_an_unopenable_port_in_one_line():
+    with pytest.raises(TransportError, match=r"cannot open /dev/nonexistent-tty: .*port name$"):
+        SerialPort("/dev/nonexistent-tty")

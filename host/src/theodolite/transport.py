@@ -1,7 +1,9 @@
-"""Framed serial transport over any pyserial URL or device path (/dev/ttyACM0, a pty, loop://).
+"""Serial links over any pyserial URL or device path (/dev/ttyACM0, a pty, loop://).
 
-The transport knows framing, not messages: it sends payloads and returns payloads, and tells
-"no data", "stream stopped" and "partial frame" apart when a reply does not come.
+SerialPort is the one place that opens pyserial: it opens (or says which port to check),
+reads what has arrived, writes and closes. SerialTransport adds framing on top: it sends
+payloads and returns payloads, and tells "no data", "stream stopped" and "partial frame" apart
+when a reply does not come. The laser tracker reads raw bytes from a SerialPort directly.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
 DEFAULT_BAUD = 115200
 REPLY_TIMEOUT_S = 2.0  # the firmware answers within ms; simavr on a loaded machine can lag by 1 s
 READ_CHUNK_TIMEOUT_S = 0.02  # pyserial read granularity while waiting for a reply
+
+Trace = Callable[[str, bytes], None]  # (">" or "<", the bytes written or read)
 
 
 class TransportError(TheodoliteError):
@@ -36,6 +40,49 @@ class CorruptFrame(TransportError):
         self.error = error
 
 
+class SerialPort:
+    """One open serial port, raw bytes in and out.
+
+    read() waits at most `timeout` seconds for the first byte, then returns everything that
+    has arrived, so a reader loop sees each chunk the moment it lands and notices a stop
+    request within `timeout`.
+    """
+
+    def __init__(
+        self, url: str, baud: int = DEFAULT_BAUD, timeout: float = READ_CHUNK_TIMEOUT_S
+    ) -> None:
+        self.url = url
+        self.baud = baud
+        try:
+            self._serial = serial.serial_for_url(url, baudrate=baud, timeout=timeout)
+        except (serial.SerialException, OSError, ValueError) as exc:
+            raise TransportError(f"cannot open {url}: {exc}: check the port name") from None
+
+    def read(self) -> bytes:
+        """The bytes that arrived (b"" when none did within the timeout)."""
+        try:
+            data: bytes = self._serial.read(max(1, self._serial.in_waiting))
+        except (serial.SerialException, OSError) as exc:
+            raise TransportError(f"reading {self.url} failed: {exc}") from None
+        return data
+
+    def write(self, data: bytes) -> None:
+        try:
+            self._serial.write(data)
+            self._serial.flush()
+        except (serial.SerialException, OSError) as exc:
+            raise TransportError(f"writing to {self.url} failed: {exc}") from None
+
+    def close(self) -> None:
+        self._serial.close()
+
+    def __enter__(self) -> SerialPort:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 class SerialTransport:
     """Send and receive framed payloads on one serial port."""
 
@@ -44,15 +91,12 @@ class SerialTransport:
         port: str,
         max_payload: int,
         baud: int = DEFAULT_BAUD,
-        trace: Callable[[str, bytes], None] | None = None,
+        trace: Trace | None = None,
     ):
         self.port = port
         self.baud = baud
         self._trace = trace
-        try:
-            self._serial = serial.serial_for_url(port, baudrate=baud, timeout=READ_CHUNK_TIMEOUT_S)
-        except (serial.SerialException, OSError, ValueError) as exc:
-            raise TransportError(f"cannot open {port}: {exc}: check the port name") from exc
+        self._serial = SerialPort(port, baud, READ_CHUNK_TIMEOUT_S)
         self._decoder = FrameDecoder(max_payload)
         self._ready: list[bytes | FrameError] = []
 
@@ -62,7 +106,7 @@ class SerialTransport:
     def __enter__(self) -> SerialTransport:
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
     def send(self, payload: bytes) -> None:
@@ -73,7 +117,6 @@ class SerialTransport:
         if self._trace:
             self._trace(">", data)
         self._serial.write(data)
-        self._serial.flush()
 
     def receive(self, timeout: float = REPLY_TIMEOUT_S) -> bytes:
         """Next valid payload; raises NoReply or CorruptFrame."""
@@ -87,7 +130,7 @@ class SerialTransport:
                 return event
             if time.monotonic() >= deadline:
                 break
-            chunk = self._serial.read(max(1, self._serial.in_waiting))
+            chunk = self._serial.read()
             if chunk:
                 received_any = True
                 if self._trace:

@@ -48,10 +48,13 @@ EXIT_USAGE = 2  # argparse's own code for a bad command line
 EXIT_INTERRUPTED = 130  # Ctrl-C, as the shell reports SIGINT
 
 
-def add_command(subparsers, name: str, **kwargs) -> argparse.ArgumentParser:
-    """A command parser with the options every command has (--quiet)."""
+def add_command(
+    subparsers, name: str, quiet_help: str = "no progress bars", **kwargs
+) -> argparse.ArgumentParser:
+    """A command parser with the options every command has (--quiet; quiet_help says what
+    it also silences, where it does more than hide the bars)."""
     p = subparsers.add_parser(name, **kwargs)
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bars")
+    p.add_argument("-q", "--quiet", action="store_true", help=quiet_help)
     return p
 
 

@@ -1,31 +1,65 @@
-"""`theodolite laser ...` tools: triangulate, error, calibrate-geometry, plan, track, replay."""
+"""`theodolite laser ...`: the rotating-laser positioning tools (docs/laser-tools.md).
+
+Geometry: triangulate, error. The setup file and its calibration: setup, calibrate-geometry.
+Transmitter placement: plan. Live: track (a CCPU's serial port, or --sim) and replay. The
+simulated CCPU: simulate (the Verilog in Icarus or Verilator; --sim and simulate run from the
+source checkout, through theodolite.dev.ccpu_sim).
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import sys
 
 import numpy as np
 
-from theodolite.dev.ccpu_sim import SIMULATORS
+from theodolite import progress
+from theodolite.cli import add_command
+from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS
 from theodolite.errors import TheodoliteError
+from theodolite.laser.session import MODES, TRACK_BAUD
 
 DEFAULT_SIGMA_DEG = 0.0205  # the thesis's measured angle std (Section 6.3, Fig. 6-7)
 DEFAULT_MC_SAMPLES = 200_000
+SIM_DEFAULT_FIXES = 2  # track --sim without --fixes: enough to show revs_per_fix
+POSITION = "X,Y,Z in millimetres"  # what --position takes
 
 
-def parse_floats(text: str, count: int, what: str) -> np.ndarray:
-    """'1,2,3' -> array of count floats, or a TheodoliteError naming the option."""
+def register(subparsers) -> None:
+    _register_triangulate(subparsers)
+    _register_error(subparsers)
+    _register_calibrate(subparsers)
+    _register_plan(subparsers)
+    _register_setup(subparsers)
+    _register_track(subparsers)
+    _register_replay(subparsers)
+    _register_simulate(subparsers)
+
+
+# -- parsing helpers -------------------------------------------------------------------------
+
+
+def parse_floats(text: str, count: int, what: str, form: str | None = None) -> np.ndarray:
+    """'1,2,3' -> array of count finite floats, or a TheodoliteError naming the option and
+    what it takes (`form`, default "N comma-separated numbers")."""
     try:
         values = np.array([float(v) for v in text.split(",")])
     except ValueError:
         values = np.array([])
     if values.size != count or not np.all(np.isfinite(values)):
         raise TheodoliteError(
-            f"{what} takes {count} comma-separated numbers, got {text!r} "
+            f"{what} must be {form or f'{count} comma-separated numbers'}, got {text!r} "
             f"(write negative first values as {what}=-1,2,3)"
         )
     return values
+
+
+def parse_position(text: str) -> tuple[float, float, float]:
+    """--position X,Y,Z (mm)."""
+    x, y, z = parse_floats(text, 3, "--position", POSITION).tolist()
+    return x, y, z
 
 
 def parse_sigma(text: str, allow_zero: bool) -> np.ndarray:
@@ -42,6 +76,40 @@ def parse_sigma(text: str, allow_zero: bool) -> np.ndarray:
 
 def _fmt_vec(v) -> str:
     return "  ".join(f"{x:12.4f}" for x in v)
+
+
+def _add_baseline(p, required: bool = True) -> None:
+    p.add_argument(
+        "--baseline",
+        type=float,
+        required=required,
+        metavar="MM",
+        help="distance l between lasers A and C in mm",
+    )
+
+
+# -- triangulate, error ----------------------------------------------------------------------
+
+
+def _register_triangulate(subparsers) -> None:
+    p = add_command(
+        subparsers,
+        "triangulate",
+        help="geometric angles -> x, y, z (mm) with covariance and GDOP",
+        description=(
+            "Triangulate one receiver position from the three geometric angles in the GUIDE's "
+            "laser frame (phi_A, phi_C in (0, 180) deg; phi_D in (-90, 90) deg or a raw sweep "
+            "in (270, 360)). With --sigma-deg, first-order propagation through the full Jacobian "
+            "gives the 3x3 covariance, per-axis std and GDOP."
+        ),
+    )
+    _add_baseline(p)
+    p.add_argument("--angles", required=True, metavar="A,C,D", help="phi_A,phi_C,phi_D in deg")
+    p.add_argument(
+        "--sigma-deg", metavar="S", help="angle noise std in deg: one value, or S_A,S_C,S_D"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_triangulate)
 
 
 def cmd_triangulate(args) -> int:
@@ -68,11 +136,36 @@ def cmd_triangulate(args) -> int:
     return 0
 
 
+def _register_error(subparsers) -> None:
+    p = add_command(
+        subparsers,
+        "error",
+        help="error analysis at a point: analytic std vs Monte-Carlo, sensitivities",
+        description=(
+            "The thesis's Section 6.3 error analysis for one point, done with the full Jacobian: "
+            "per-axis std from first-order propagation next to a Monte-Carlo estimate, and the "
+            "sensitivity of each coordinate to each angle (mm per deg)."
+        ),
+    )
+    p.add_argument("--position", required=True, metavar="X,Y,Z", help="point in mm (x > 0)")
+    _add_baseline(p)
+    p.add_argument(
+        "--sigma-deg",
+        default=str(DEFAULT_SIGMA_DEG),
+        metavar="S",
+        help=f"angle noise std in deg, one value or S_A,S_C,S_D (default {DEFAULT_SIGMA_DEG})",
+    )
+    p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
+    p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_error)
+
+
 def cmd_error(args) -> int:
     from theodolite.laser.geometry import forward_angles, jacobian
     from theodolite.laser.uncertainty import monte_carlo, propagate_point
 
-    point = parse_floats(args.position, 3, "--position")
+    point = np.array(parse_position(args.position))
     if args.samples < 1000:
         raise TheodoliteError("--samples must be at least 1000 for a meaningful std")
     sigma = parse_sigma(args.sigma_deg, allow_zero=False)
@@ -114,63 +207,28 @@ def cmd_error(args) -> int:
     return 0
 
 
-def _add_baseline(p, required: bool = True) -> None:
-    p.add_argument(
-        "--baseline",
-        type=float,
-        required=required,
-        metavar="MM",
-        help="distance l between lasers A and C in mm",
-    )
+# -- calibrate-geometry ----------------------------------------------------------------------
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser(
-        "triangulate",
-        help="geometric angles -> x, y, z (mm) with covariance and GDOP",
+def _register_calibrate(subparsers) -> None:
+    p = add_command(
+        subparsers,
+        "calibrate-geometry",
+        help="fit per-laser zero offsets (and the baseline) from readings at known points",
         description=(
-            "Triangulate one receiver position from the three geometric angles in the GUIDE's "
-            "laser frame (phi_A, phi_C in (0, 180) deg; phi_D in (-90, 90) deg or a raw sweep "
-            "in (270, 360)). With --sigma-deg, first-order propagation through the full Jacobian "
-            "gives the 3x3 covariance, per-axis std and GDOP."
+            "Least-squares fit of the per-laser zero offsets, and with --fit-baseline the "
+            "baseline, from raw sweep angles read at >= 3 known points (CSV columns "
+            "x_mm,y_mm,z_mm,raw_a_deg,raw_c_deg,raw_d_deg; points are tool positions, the "
+            "setup's tool offset is removed). Prints per-point residuals and writes the "
+            "updated setup atomically; refuses when the points do not constrain the unknowns."
         ),
     )
-    _add_baseline(p)
-    p.add_argument("--angles", required=True, metavar="A,C,D", help="phi_A,phi_C,phi_D in deg")
-    p.add_argument(
-        "--sigma-deg", metavar="S", help="angle noise std in deg: one value, or S_A,S_C,S_D"
-    )
+    p.add_argument("points", help="CSV of known points and raw angle readings")
+    p.add_argument("--setup", required=True, help="setup TOML to start from (directions, tool)")
+    p.add_argument("-o", "--output", required=True, help="where to write the calibrated setup")
+    p.add_argument("--fit-baseline", action="store_true", help="also estimate the baseline")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(handler=cmd_triangulate)
-
-    p = subparsers.add_parser(
-        "error",
-        help="error analysis at a point: analytic std vs Monte-Carlo, sensitivities",
-        description=(
-            "The thesis's Section 6.3 error analysis for one point, done with the full Jacobian: "
-            "per-axis std from first-order propagation next to a Monte-Carlo estimate, and the "
-            "sensitivity of each coordinate to each angle (mm per deg)."
-        ),
-    )
-    p.add_argument("--position", required=True, metavar="X,Y,Z", help="point in mm (x > 0)")
-    _add_baseline(p)
-    p.add_argument(
-        "--sigma-deg",
-        default=str(DEFAULT_SIGMA_DEG),
-        metavar="S",
-        help=f"angle noise std in deg, one value or S_A,S_C,S_D (default {DEFAULT_SIGMA_DEG})",
-    )
-    p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
-    p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(handler=cmd_error)
-    register_calibrate(subparsers)
-    register_plan(subparsers)
-    register_setup(subparsers)
-    register_track(subparsers)
-    from theodolite.cli import laser_simulate
-
-    laser_simulate.register(subparsers)
+    p.set_defaults(handler=cmd_calibrate_geometry)
 
 
 def cmd_calibrate_geometry(args) -> int:
@@ -210,41 +268,31 @@ def cmd_calibrate_geometry(args) -> int:
     return 0
 
 
-def register_calibrate(subparsers) -> None:
-    p = subparsers.add_parser(
-        "calibrate-geometry",
-        help="fit per-laser zero offsets (and the baseline) from readings at known points",
+# -- plan ------------------------------------------------------------------------------------
+
+
+def _register_plan(subparsers) -> None:
+    from theodolite.laser.placement import EXACT_MAX_CANDIDATES
+
+    p = add_command(
+        subparsers,
+        "plan",
+        help="transmitter placement: fewest mount points covering the navigation field",
         description=(
-            "Least-squares fit of the per-laser zero offsets, and with --fit-baseline the "
-            "baseline, from raw sweep angles read at >= 3 known points (CSV columns "
-            "x_mm,y_mm,z_mm,raw_a_deg,raw_c_deg,raw_d_deg; points are tool positions, the "
-            "setup's tool offset is removed). Prints per-point residuals and writes the "
-            "updated setup atomically; refuses when the points do not constrain the unknowns."
+            "Thesis Section 3.2.1 as a set cover: each candidate mount point covers the field "
+            "points it sees (line of sight past box obstacles, within max range); the fewest "
+            "candidates covering every coverable point are found exactly by integer programming "
+            f"(scipy milp) up to --exact-max candidates (default {EXACT_MAX_CANDIDATES}), "
+            "greedily beyond. The room file format is in docs/laser-tools.md."
         ),
     )
-    p.add_argument("points", help="CSV of known points and raw angle readings")
-    p.add_argument("--setup", required=True, help="setup TOML to start from (directions, tool)")
-    p.add_argument("-o", "--output", required=True, help="where to write the calibrated setup")
-    p.add_argument("--fit-baseline", action="store_true", help="also estimate the baseline")
+    p.add_argument("room", help="room JSON (theodolite.laser-room/1)")
+    p.add_argument("--png", help="write a coverage plot (top and side views)")
+    p.add_argument("-o", "--output", help="write the plan as JSON")
+    p.add_argument("--exact-max", type=int, default=EXACT_MAX_CANDIDATES, help=argparse.SUPPRESS)
+    p.add_argument("--greedy", action="store_true", help="skip the exact solver")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(handler=cmd_calibrate_geometry)
-
-
-def _progress(label: str):
-    import sys
-
-    def report(done: int, total: int) -> None:
-        width = 30
-        filled = width * done // max(1, total)
-        end = "\n" if done >= total else ""
-        print(
-            f"\r{label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total}",
-            end=end,
-            file=sys.stderr,
-            flush=True,
-        )
-
-    return report
+    p.set_defaults(handler=cmd_plan)
 
 
 def cmd_plan(args) -> int:
@@ -252,7 +300,7 @@ def cmd_plan(args) -> int:
     from theodolite.laser.placement import coverage, load_room, plot_plan, solve
 
     room = load_room(args.room)
-    cover = coverage(room, progress=None if args.json else _progress("line of sight"))
+    cover = coverage(room, progress=progress.bar("line of sight"))
     plan = solve(cover, exact_max=0 if args.greedy else args.exact_max)
     chosen = room.candidates[plan.chosen]
     seen = cover[:, plan.chosen].sum(axis=1)
@@ -289,27 +337,24 @@ def cmd_plan(args) -> int:
     return 0
 
 
-def register_plan(subparsers) -> None:
-    from theodolite.laser.placement import EXACT_MAX_CANDIDATES
+# -- setup -----------------------------------------------------------------------------------
 
-    p = subparsers.add_parser(
-        "plan",
-        help="transmitter placement: fewest mount points covering the navigation field",
+
+def _register_setup(subparsers) -> None:
+    p = add_command(
+        subparsers,
+        "setup",
+        help="write a default setup file, or check one and print it",
         description=(
-            "Thesis Section 3.2.1 as a set cover: each candidate mount point covers the field "
-            "points it sees (line of sight past box obstacles, within max range); the fewest "
-            "candidates covering every coverable point are found exactly by integer programming "
-            f"(scipy milp) up to --exact-max candidates (default {EXACT_MAX_CANDIDATES}), "
-            "greedily beyond. The room file format is in docs/laser-tools.md."
+            "With --init, write a setup TOML with defaults (baseline, per-laser zero offset "
+            "and direction, counts per revolution, receiver geometry, tool offset, workspace, "
+            "angle noise). Without, validate FILE (errors name the line) and print it."
         ),
     )
-    p.add_argument("room", help="room JSON (theodolite.laser-room/1)")
-    p.add_argument("--png", help="write a coverage plot (top and side views)")
-    p.add_argument("-o", "--output", help="write the plan as JSON")
-    p.add_argument("--exact-max", type=int, default=EXACT_MAX_CANDIDATES, help=argparse.SUPPRESS)
-    p.add_argument("--greedy", action="store_true", help="skip the exact solver")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(handler=cmd_plan)
+    p.add_argument("file", help="setup TOML")
+    p.add_argument("--init", action="store_true", help="write a new file with defaults")
+    p.add_argument("--baseline", type=float, metavar="MM", help="baseline for --init")
+    p.set_defaults(handler=cmd_setup)
 
 
 def cmd_setup(args) -> int:
@@ -332,207 +377,17 @@ def cmd_setup(args) -> int:
     return 0
 
 
-def register_setup(subparsers) -> None:
-    p = subparsers.add_parser(
-        "setup",
-        help="write a default setup file, or check one and print it",
-        description=(
-            "With --init, write a setup TOML with defaults (baseline, per-laser zero offset "
-            "and direction, counts per revolution, receiver geometry, tool offset, workspace, "
-            "angle noise). Without, validate FILE (errors name the line) and print it."
-        ),
-    )
-    p.add_argument("file", help="setup TOML")
-    p.add_argument("--init", action="store_true", help="write a new file with defaults")
-    p.add_argument("--baseline", type=float, metavar="MM", help="baseline for --init")
-    p.set_defaults(handler=cmd_setup)
+# -- track, replay ---------------------------------------------------------------------------
 
 
-TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
-TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
-TRACK_STATS_EVERY_S = 10.0  # frame statistics on stderr this often during a session
-SIM_DEFAULT_FIXES = 2  # --sim without --fixes: enough to show revs_per_fix
+def _add_view_options(p, plot_help: str, png_help: str) -> None:
+    p.add_argument("--plot", action="store_true", help=plot_help)
+    p.add_argument("--png", help=png_help)
 
 
-def _view(setup, args):
-    if not (args.plot or args.png):
-        return None
-    from theodolite.laser.live_plot import LiveView
-
-    return LiveView(
-        setup.workspace_min_mm, setup.workspace_max_mm, setup.baseline_mm, interactive=args.plot
-    )
-
-
-def _track_outputs(args, setup, source: str, stack, on_capture=None):
-    """The pipeline with track's outputs (stdout, --serve, --log, view queue) on `stack`."""
-    import queue
-    import sys
-
-    from theodolite.laser.setup import dump_setup
-    from theodolite.laser.track import FixServer, Pipeline, SessionLog, parse_serve
-
-    view = _view(setup, args)
-    server = log = None
-    if args.serve:
-        host, number = parse_serve(args.serve)
-        try:
-            server = FixServer(host, number)
-        except OSError as exc:
-            raise TheodoliteError(f"cannot serve on {host}:{number}: {exc.strerror}") from None
-        stack.callback(server.close)
-        print(f"serving fixes on {server.address[0]}:{server.address[1]}", file=sys.stderr)
-    if args.log:
-        log = SessionLog(args.log, dump_setup(setup), source)
-        stack.callback(log.close)
-    pipeline = Pipeline(
-        setup,
-        out=sys.stdout,
-        log=log,
-        server=server,
-        view_queue=queue.Queue() if view else None,
-        on_capture=on_capture,
-    )
-    return pipeline, view
-
-
-def _finish_view(view, pipeline, args) -> None:
-    if view:
-        view.drain(pipeline.view_queue)
-        if args.png:
-            view.save_png(args.png)
-
-
-def cmd_track(args) -> int:
-    import contextlib
-    import sys
-    import threading
-    import time
-
-    from theodolite.laser.angles import AngleError, tracking_window
-    from theodolite.laser.frames import CommandEncoder
-    from theodolite.laser.setup import load_setup
-    from theodolite.laser.track import open_port, read_port
-
-    if args.sim:
-        return _track_sim(args)
-    if not args.port or not args.setup:
-        raise TheodoliteError("track needs --port P --setup S (or --sim for the simulated CCPU)")
-    setup = load_setup(args.setup)
-    commands = CommandEncoder()
-    with contextlib.ExitStack() as stack:
-        port = open_port(args.port, args.baud)
-        stack.callback(port.close)
-
-        def follow(capture) -> None:  # tracking mode: aim the laser's window at its pulses
-            if capture.hit:
-                try:
-                    lo, hi = tracking_window(capture, setup, TRACK_WINDOW_MARGIN_DEG)
-                except AngleError:
-                    return
-                port.write(commands.set_window(capture.laser, lo, hi))
-
-        pipeline, view = _track_outputs(
-            args, setup, args.port, stack, follow if args.mode == "tracking" else None
-        )
-        port.write(commands.set_mode(args.mode))
-        stop = threading.Event()
-        reader = threading.Thread(
-            target=read_port, args=(port, pipeline, stop, args.fixes), daemon=True
-        )
-        reader.start()
-        try:
-            if view and args.plot:
-                if args.duration is not None:
-                    timer = threading.Timer(args.duration, stop.set)
-                    timer.daemon = True
-                    timer.start()
-                view.run(pipeline.view_queue, stop)  # until stopped or the window is closed
-            else:
-                end = None if args.duration is None else time.monotonic() + args.duration
-                shown = time.monotonic()
-                while not stop.wait(0.5):
-                    if view:
-                        view.drain(pipeline.view_queue)  # keep the queue short
-                    if time.monotonic() - shown > TRACK_STATS_EVERY_S:
-                        print(pipeline.summary(), file=sys.stderr)
-                        shown = time.monotonic()
-                    if end is not None and time.monotonic() > end:
-                        break
-        except KeyboardInterrupt:
-            pass
-        stop.set()
-        reader.join(timeout=2.0)
-        print(pipeline.summary(), file=sys.stderr)
-        if pipeline.error:
-            raise TheodoliteError(f"reading {args.port} failed: {pipeline.error}")
-        _finish_view(view, pipeline, args)
-    return 0
-
-
-def _track_sim(args) -> int:
-    """--sim: run the CCPU Verilog in Icarus or Verilator (ccpu_sim), then feed the UART bytes
-    it sent, with their simulated times, through the same pipeline as a live port. The bench's
-    own host loop aimed the tracking windows during the run, so this is a recorded session,
-    not a live one."""
-    import contextlib
-    import sys
-
-    from theodolite.cli.laser_simulate import parse_position
-    from theodolite.dev.ccpu_sim import SimRequest, simulate
-    from theodolite.laser.scene import Scene
-
-    if args.port or args.setup:
-        raise TheodoliteError("--sim brings its own CCPU and setup: drop --port and --setup")
-    req = SimRequest(
-        position_mm=parse_position(args.position),
-        mode=args.mode,
-        fixes=args.fixes or SIM_DEFAULT_FIXES,
-        noise=args.noise,
-        simulator=args.simulator,
-    )
-    setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
-    print(
-        f"simulating the CCPU in {args.simulator}: {args.mode}, {req.fixes} fix(es) ...",
-        file=sys.stderr,
-    )
-    result = simulate(req)
-    with contextlib.ExitStack() as stack:
-        pipeline, view = _track_outputs(args, setup, "sim", stack)
-        for t, data in result["rx"]:
-            pipeline.feed(t, bytes.fromhex(data))
-        print(pipeline.summary(), file=sys.stderr)
-        _finish_view(view, pipeline, args)
-    return 0 if pipeline.fixes else 1
-
-
-def cmd_replay(args) -> int:
-    import queue
-    import sys
-
-    from theodolite.laser.replay import replay_log
-    from theodolite.laser.setup import load_setup
-
-    setup = load_setup(args.setup) if args.setup else None
-    fixes_q: queue.Queue = queue.Queue()
-    pipeline, logged = replay_log(
-        args.log, setup=setup, out=None if args.quiet else sys.stdout, view_queue=fixes_q
-    )
-    print(
-        f"replayed: {pipeline.summary()}; the session logged {len(logged)} fixes", file=sys.stderr
-    )
-    view = _view(pipeline.records.setup, args)
-    if view:
-        view.drain(fixes_q)
-        if args.png:
-            view.save_png(args.png)
-        if args.plot:
-            view._plt.show()
-    return 0
-
-
-def register_track(subparsers) -> None:
-    p = subparsers.add_parser(
+def _register_track(subparsers) -> None:
+    p = add_command(
+        subparsers,
         "track",
         help="live fixes from a CCPU as NDJSON, with live view, log and TCP feed",
         description=(
@@ -540,7 +395,8 @@ def register_track(subparsers) -> None:
             "NDJSON line per fix (t, seq, position_mm, std_mm, status, revs_per_fix). --plot "
             "opens a live 3D view, --log keeps the raw bytes and fixes for `replay`, --serve "
             "streams the NDJSON to TCP clients (bare PORT binds to 127.0.0.1). Frame "
-            "statistics (CRC errors, resyncs) are printed on stderr at the end."
+            "statistics (CRC errors, resyncs) are printed on stderr at the end. --sim plays a "
+            "recorded run of the simulated CCPU through the same pipeline."
         ),
     )
     p.add_argument("--port", help="serial port or pyserial URL of the CCPU")
@@ -565,30 +421,242 @@ def register_track(subparsers) -> None:
     p.add_argument("--baud", type=int, default=TRACK_BAUD, help=f"default {TRACK_BAUD}")
     p.add_argument(
         "--mode",
-        choices=("acquisition", "tracking"),
+        choices=MODES,
         default="acquisition",
         help="CCPU mode to command (tracking aims each laser's window at its last pulse)",
     )
-    p.add_argument("--plot", action="store_true", help="live 3D view (needs a display)")
-    p.add_argument("--png", help="save the final 3D view with the path trace")
+    _add_view_options(
+        p, "live 3D view (needs a display)", "save the final 3D view with the path trace"
+    )
     p.add_argument("--log", help="session log (NDJSON: raw bytes and fixes); never overwritten")
     p.add_argument("--serve", metavar="[HOST:]PORT", help="stream NDJSON fixes over TCP")
     p.add_argument("--fixes", type=int, help="stop after this many fixes")
     p.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds")
     p.set_defaults(handler=cmd_track)
 
-    p = subparsers.add_parser(
+
+def _view(setup, args):
+    """The LiveView --plot or --png asks for, else None."""
+    if not (args.plot or args.png):
+        return None
+    from theodolite.laser.live_plot import LiveView
+
+    return LiveView(
+        setup.workspace_min_mm, setup.workspace_max_mm, setup.baseline_mm, interactive=args.plot
+    )
+
+
+def _finish_view(view, fixes, args, show: bool) -> None:
+    """Draw what is left on the queue, save --png, and with `show` keep the window open."""
+    if view is None:
+        return
+    if fixes is not None:
+        view.drain(fixes)
+    if args.png:
+        view.save_png(args.png)
+    if show and args.plot:
+        view.show()
+
+
+def _open_pipeline(args, setup, source: str, stack):
+    """track's pipeline: NDJSON on stdout, --serve, --log, and a queue for the view."""
+    from theodolite.laser.session import Outputs, open_pipeline
+
+    outputs = Outputs(serve=args.serve, log=args.log, view=bool(args.plot or args.png))
+    pipeline = open_pipeline(setup, outputs, source, stack, out=sys.stdout)
+    if pipeline.server is not None:
+        host, number = pipeline.server.address
+        print(f"serving fixes on {host}:{number}", file=sys.stderr)
+    return pipeline
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr)
+
+
+def cmd_track(args) -> int:
+    if args.sim:
+        return _track_sim(args)
+    if not args.port or not args.setup:
+        raise TheodoliteError("track needs --port P --setup S (or --sim for the simulated CCPU)")
+    from theodolite.laser.reader import open_port
+    from theodolite.laser.session import SessionSettings, run_session
+    from theodolite.laser.setup import load_setup
+
+    setup = load_setup(args.setup)
+    settings = SessionSettings(mode=args.mode, max_fixes=args.fixes, duration_s=args.duration)
+    view = _view(setup, args)
+    with contextlib.ExitStack() as stack:
+        port = stack.enter_context(open_port(args.port, args.baud))
+        pipeline = _open_pipeline(args, setup, args.port, stack)
+        result = run_session(port, pipeline, settings, view=view, on_stats=_stderr)
+        print(result.summary, file=sys.stderr)
+        if result.error:
+            raise TheodoliteError(result.error)
+        _finish_view(view, None, args, show=False)
+    return 0
+
+
+def _track_sim(args) -> int:
+    """--sim: run the CCPU Verilog (theodolite.dev.ccpu_sim), then feed the UART bytes it sent,
+    with their simulated times, through the same pipeline as a live port. The bench's own
+    host loop aimed the tracking windows during the run, so this is a recorded session, not
+    a live one."""
+    from theodolite.dev.ccpu_sim import SimRequest, simulate
+    from theodolite.laser.scene import Scene
+
+    if args.port or args.setup:
+        raise TheodoliteError("--sim brings its own CCPU and setup: drop --port and --setup")
+    req = SimRequest(
+        position_mm=parse_position(args.position),
+        mode=args.mode,
+        fixes=args.fixes or SIM_DEFAULT_FIXES,
+        noise=args.noise,
+        simulator=args.simulator,
+    )
+    setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
+    view = _view(setup, args)
+    print(
+        f"simulating the CCPU in {args.simulator}: {args.mode}, {req.fixes} fix(es) ...",
+        file=sys.stderr,
+    )
+    result = simulate(req)
+    with contextlib.ExitStack() as stack:
+        pipeline = _open_pipeline(args, setup, "sim", stack)
+        pipeline.feed_all((t, bytes.fromhex(data)) for t, data in result["rx"])
+        print(pipeline.summary(), file=sys.stderr)
+        _finish_view(view, pipeline.view_queue, args, show=True)
+    return 0 if pipeline.fixes else 1
+
+
+def _register_replay(subparsers) -> None:
+    p = add_command(
+        subparsers,
         "replay",
         help="re-run a session log through the tracking pipeline",
         description=(
             "Feed a session log's raw bytes through the same decoder, angles and triangulation "
-            "as `track` and print the fixes as NDJSON. Uses the setup kept in the log unless "
-            "--setup is given (e.g. a calibrated one). Reads interrupted .partial logs too."
+            "as `track` and print the fixes as NDJSON (none with --quiet: only the summary). "
+            "Uses the setup kept in the log unless --setup is given (e.g. a calibrated one). "
+            "Reads interrupted .partial logs too."
         ),
+        quiet_help="no NDJSON on stdout, only the summary on stderr",
     )
     p.add_argument("log", help="session log written by track --log")
     p.add_argument("--setup", help="setup TOML to use instead of the log's")
-    p.add_argument("--plot", action="store_true", help="show the 3D view of the session")
-    p.add_argument("--png", help="save the 3D view with the path trace")
-    p.add_argument("--quiet", action="store_true", help="no NDJSON on stdout, only the summary")
+    _add_view_options(p, "show the 3D view of the session", "save the 3D view with the path trace")
     p.set_defaults(handler=cmd_replay)
+
+
+def cmd_replay(args) -> int:
+    import queue
+
+    from theodolite.laser.session_log import replay_log
+    from theodolite.laser.setup import load_setup
+
+    setup = load_setup(args.setup) if args.setup else None
+    fixes: queue.Queue | None = queue.Queue() if (args.plot or args.png) else None
+    pipeline, logged = replay_log(
+        args.log, setup=setup, out=None if args.quiet else sys.stdout, view_queue=fixes
+    )
+    print(
+        f"replayed: {pipeline.summary()}; the session logged {len(logged)} fixes", file=sys.stderr
+    )
+    _finish_view(_view(pipeline.setup, args), fixes, args, show=True)
+    return 0
+
+
+# -- simulate --------------------------------------------------------------------------------
+
+
+def _register_simulate(subparsers) -> None:
+    p = add_command(
+        subparsers,
+        "simulate",
+        help="simulate the CCPU (Verilog in Icarus) with a receiver at a position",
+        description=(
+            "Run the CCPU's Verilog under Icarus with the laser scene model driving its inputs "
+            "and the host pipeline (frame decoder, Eq. 5.1/5.3 angles, triangulation) in the "
+            "loop; print the estimated positions, their error against the truth, revolutions "
+            "per fix and frame/CRC counts. Under Icarus a tracking fix takes about 10 s of wall "
+            "time; --simulator verilator is about ten times faster after a one-off build of "
+            "about a minute, and gives the same bytes."
+        ),
+    )
+    p.add_argument(
+        "--position",
+        required=True,
+        help="receiver centroid X,Y,Z in mm, x > 0 (write --position=X,Y,Z if X is negative)",
+    )
+    p.add_argument("--baseline", type=float, default=400.0, help="laser A-C distance, mm")
+    p.add_argument("--noise", choices=("none", "typical"), default="none")
+    p.add_argument("--mode", choices=MODES, default="tracking")
+    p.add_argument("--fixes", type=int, default=3, help="fixes to collect in that mode")
+    p.add_argument("--seed", type=int, default=1, help="scene and simulator seed")
+    p.add_argument(
+        "--clocks-per-count",
+        type=int,
+        default=DEFAULT_CLOCKS_PER_COUNT,
+        help="CCPU clocks per encoder count in the simulation (time scale)",
+    )
+    p.add_argument(
+        "--point-receiver",
+        action="store_true",
+        help="all photodiodes at the centroid (no Eq. 5.3 receiver bias)",
+    )
+    p.add_argument(
+        "--simulator",
+        choices=SIMULATORS,
+        default="icarus",
+        help="icarus (default, the simulator of record) or verilator (fast)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(handler=cmd_simulate)
+
+
+def cmd_simulate(args) -> int:
+    from theodolite.dev.ccpu_sim import SimRequest, simulate
+
+    req = SimRequest(
+        position_mm=parse_position(args.position),
+        baseline_mm=args.baseline,
+        noise=args.noise,
+        mode=args.mode,
+        fixes=args.fixes,
+        seed=args.seed,
+        clocks_per_count=args.clocks_per_count,
+        simulator=args.simulator,
+        scene={"receiver_scale": 0.0} if args.point_receiver else {},
+    )
+    print(
+        f"simulating the CCPU in {args.simulator}: {args.mode}, {args.fixes} fix(es), "
+        f"noise {args.noise} ...",
+        file=sys.stderr,
+    )
+    r = simulate(req)
+    keys = ("truth", "estimates", "mean_error_mm", "max_error_mm", "revs_per_fix")
+    out = {k: r[k] for k in keys}
+    out["frames"] = r["frames"]
+    out["crc_errors"] = r["crc_errors"]
+    if args.json:
+        print(json.dumps(out))
+        return 0 if r["estimates"] else 1
+    t = r["truth"]
+    print(f"truth            {t[0]:10.3f} {t[1]:10.3f} {t[2]:10.3f} mm")
+    for i, e in enumerate(r["estimates"], start=1):
+        err = sum((a - b) ** 2 for a, b in zip(e, t, strict=True)) ** 0.5
+        print(
+            f"fix {i:<3d}          {e[0]:10.3f} {e[1]:10.3f} {e[2]:10.3f} mm   error {err:.3f} mm"
+        )
+    if not r["estimates"]:
+        print("no fix: every laser must hit the receiver (see the capture flags below)")
+        print("capture flags:", sorted({f for fl in r["capture_flags"] for f in fl}))
+        return 1
+    rpf = r["revs_per_fix"]
+    print(f"mean error {r['mean_error_mm']:.3f} mm, max {r['max_error_mm']:.3f} mm")
+    print(f"revolutions per fix ({args.mode}): " + (f"{rpf:.3f}" if rpf else "n/a (one fix)"))
+    print(
+        f"frames {r['frames']}, CRC errors {r['crc_errors']}, resyncs {r['stats']['resyncs']}, "
+        f"wall {r['wall_s']:.1f} s for {r['revs_simulated']:.1f} simulated revolutions"
+    )
+    return 0

@@ -2,7 +2,8 @@
 
 The view never reads the port. The reader thread puts fixes on a queue; the GUI thread
 (matplotlib must own the main thread) drains the queue every REDRAW_S and redraws, so a slow
-redraw delays the picture, never the NDJSON feed.
+redraw delays the picture, never the NDJSON feed. Non-interactive views (interactive=False,
+matplotlib's Agg backend) only save PNGs.
 """
 
 from __future__ import annotations
@@ -11,7 +12,10 @@ import io
 import queue
 import threading
 from collections import deque
+from collections.abc import Sequence
 from itertools import product
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -23,8 +27,16 @@ TRACE_POINTS = 2000  # path trace length kept on screen
 
 
 class LiveView:
+    """The workspace box from the setup, the lasers, the path trace of the last TRACE_POINTS
+    fixes and the current position with its std in the title."""
+
     def __init__(
-        self, workspace_min_mm, workspace_max_mm, baseline_mm: float, *, interactive: bool
+        self,
+        workspace_min_mm: Sequence[float],
+        workspace_max_mm: Sequence[float],
+        baseline_mm: float,
+        *,
+        interactive: bool,
     ) -> None:
         import matplotlib
 
@@ -35,7 +47,8 @@ class LiveView:
         if interactive and matplotlib.get_backend().lower() == "agg":
             raise TheodoliteError("no display for --plot: run under a desktop, or use --png FILE")
         self._plt = plt
-        self.trace: deque = deque(maxlen=TRACE_POINTS)
+        self.interactive = interactive
+        self.trace: deque[list[float]] = deque(maxlen=TRACE_POINTS)
         self.fig = plt.figure(figsize=(8, 6.5))
         self.ax = self.fig.add_subplot(projection="3d")
         lo, hi = np.asarray(workspace_min_mm, float), np.asarray(workspace_max_mm, float)
@@ -52,7 +65,7 @@ class LiveView:
         self._title = self.ax.set_title("waiting for fixes")
         self.fixes = 0
 
-    def _draw_box(self, lo, hi) -> None:
+    def _draw_box(self, lo: np.ndarray, hi: np.ndarray) -> None:
         corners = np.array(list(product(*zip(lo, hi, strict=True))))
         for i, j in product(range(8), range(8)):
             if i < j and np.count_nonzero(corners[i] != corners[j]) == 1:
@@ -64,7 +77,7 @@ class LiveView:
         self.ax.scatter([0, 0, 0], [-half, 0, half], [0, 0, 0], marker="^", c="k", s=30)
         self.ax.text(0, 0, 0, " lasers", fontsize=8)
 
-    def add(self, fix: dict) -> None:
+    def add(self, fix: dict[str, Any]) -> None:
         if fix.get("position_mm") is not None:
             self.trace.append(fix["position_mm"])
             self.fixes += 1
@@ -82,7 +95,8 @@ class LiveView:
             self._now.set_data_3d(path[-1:, 0], path[-1:, 1], path[-1:, 2])
         self.fig.canvas.draw_idle()
 
-    def drain(self, fixes: queue.Queue) -> None:
+    def drain(self, fixes: queue.Queue[dict[str, Any]]) -> None:
+        """Take every fix waiting on the queue, then redraw."""
         while True:
             try:
                 self.add(fixes.get_nowait())
@@ -90,7 +104,7 @@ class LiveView:
                 break
         self.redraw()
 
-    def run(self, fixes: queue.Queue, done: threading.Event) -> None:
+    def run(self, fixes: queue.Queue[dict[str, Any]], done: threading.Event) -> None:
         """GUI loop on the calling (main) thread until done is set or the window closes."""
         self._plt.show(block=False)
         while not done.is_set() and self._plt.fignum_exists(self.fig.number):
@@ -98,7 +112,12 @@ class LiveView:
             self._plt.pause(REDRAW_S)
         self.drain(fixes)
 
-    def save_png(self, path) -> None:
+    def show(self) -> None:
+        """Show the view in its window until the user closes it (interactive views)."""
+        self.redraw()
+        self._plt.show()
+
+    def save_png(self, path: Path | str) -> None:
         self.redraw()
         buf = io.BytesIO()
         self.fig.savefig(buf, format="png", dpi=100)

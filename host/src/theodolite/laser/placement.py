@@ -25,7 +25,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import LinearConstraint, linprog, milp
 
 from theodolite.errors import TheodoliteError
 
@@ -184,6 +183,8 @@ def _greedy(cover: np.ndarray) -> list[int]:
 
 
 def solve(cover: np.ndarray, *, exact_max: int = EXACT_MAX_CANDIDATES) -> Plan:
+    from scipy.optimize import LinearConstraint, linprog, milp  # on first use: a quick start
+
     reachable = cover.any(axis=1)
     uncoverable = np.flatnonzero(~reachable)
     a = cover[reachable].astype(float)

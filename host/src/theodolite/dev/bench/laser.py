@@ -129,7 +129,7 @@ def decode_rates(fixes: int) -> tuple[float, float]:
     angles, fix with covariance, NDJSON encoding), best of 3, in 4 KiB chunks as a port
     hands them over."""
     from theodolite.laser.frames import CcpuFrameReader
-    from theodolite.laser.track import Pipeline
+    from theodolite.laser.pipeline import Pipeline
 
     setup = _bench_setup()
     stream = b"".join(ideal_ccpu_frames(setup, _path(fixes)))
@@ -168,17 +168,17 @@ def track_latency(fixes: int, gap_s: float = 0.005) -> np.ndarray:
     """Seconds from the last byte of a fix's last frame entering a pty to its NDJSON line,
     through track's own reader loop (pyserial on the pty) and pipeline."""
     import os
-    import threading
 
-    from theodolite.laser.track import Pipeline, open_port, read_port
+    from theodolite.laser.pipeline import Pipeline
+    from theodolite.laser.reader import PortReader, open_port
+    from theodolite.laser.session import TRACK_BAUD
 
     setup = _bench_setup()
     master, slave = os.openpty()
-    port = open_port(os.ttyname(slave), 1_000_000)
+    port = open_port(os.ttyname(slave), TRACK_BAUD)
     out = _Stamp()
     pipeline = Pipeline(setup, out=out)
-    stop = threading.Event()
-    reader = threading.Thread(target=read_port, args=(port, pipeline, stop, fixes), daemon=True)
+    reader = PortReader(port, pipeline, fixes)
     reader.start()
     sent = []
     try:
@@ -191,7 +191,7 @@ def track_latency(fixes: int, gap_s: float = 0.005) -> np.ndarray:
                 time.sleep(gap_s / 10)
             time.sleep(gap_s)
     finally:
-        stop.set()
+        reader.stop()
         reader.join(timeout=2.0)
         port.close()
         os.close(master)
@@ -203,7 +203,7 @@ def track_latency(fixes: int, gap_s: float = 0.005) -> np.ndarray:
 
 
 def mc_agreement(samples: int) -> float:
-    """Worst |MC/analytic - 1| over a spread of points at sigma 0.1 deg (the issue's limit)."""
+    """Worst |MC/analytic - 1| over a spread of points at sigma 0.1 deg (the target's noise)."""
     from theodolite.laser.uncertainty import monte_carlo, propagate_point
 
     rng = np.random.default_rng(11)
