@@ -6,6 +6,14 @@ BAUD ?= 115200UL
 AVRDUDE_PROGRAMMER ?= wiring
 AVRDUDE_BAUD ?= 115200
 AVRDUDE_PORT ?= $(PORT)
+# What `make flash` writes, and what `make flash-eeprom` writes (bearing export-eeprom's image).
+HEX ?= $(BUILD)/$(TARGET).hex
+EEPROM ?=
+# The Mega 2560 bootloader's 8 KiB boot section (high fuse 0xD8): an image must end below it.
+BOOT_START := 253952
+# The virtual board has no DTR line: its control socket gives the reset a real board gets
+# when avrdude opens the port (theodolite sim board --bootloader prints the socket).
+SIM_CONTROL ?=
 
 BUILD := build
 TARGET := mona
@@ -17,6 +25,7 @@ FW_SRCS := src/main.c src/uart.c src/adc.c src/emit.c $(PURE_SRCS)
 AVR_CC := avr-gcc
 AVR_OBJCOPY := avr-objcopy
 AVR_SIZE := avr-size
+AVR_OBJDUMP := avr-objdump
 AVR_CFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -DBAUD=$(BAUD) -Os -std=gnu11 \
 	-Wall -Wextra -Werror -ffunction-sections -fdata-sections -mrelax -MMD -MP -Isrc
 AVR_LDFLAGS := -mmcu=$(MCU) -mrelax -Wl,--gc-sections -Wl,-Map=$(BUILD)/$(TARGET).map
@@ -33,7 +42,7 @@ SIMAVR_LIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread
 AVR_OBJS := $(FW_SRCS:src/%.c=$(BUILD)/avr/%.o)
 HOST_TESTS := $(patsubst test/%.c,$(BUILD)/host/%,$(wildcard test/*.c))
 
-.PHONY: all firmware host-tests host-lib sim bench flash size clean help
+.PHONY: all firmware host-tests host-lib sim bench flash flash-eeprom size clean help
 
 all: firmware ## build build/mona.elf, .hex, .eep, .map and print the size report
 
@@ -91,11 +100,43 @@ $(BUILD)/bench_runner: sim/bench_runner.c
 bench: firmware sim host-lib $(BENCH_ELF) $(BUILD)/bench_runner ## cycles, accuracy, size, sampling rate (simavr)
 	@BUILD=$(BUILD) bench/bench.sh
 
-flash: $(BUILD)/$(TARGET).hex ## flash over the bootloader: make flash PORT=/dev/ttyACM0
+AVRDUDE_HINT = error: avrdude failed (above): check PORT=$(AVRDUDE_PORT) and MCU=$(MCU), and \
+	that the board was reset just before (a real Mega resets when the port opens; the virtual \
+	board needs SIM_CONTROL=its control socket)
+
+define need_port
 	@if [ -z "$(AVRDUDE_PORT)" ]; then \
-		echo "error: PORT is empty: run make -C firmware-avr flash PORT=/dev/ttyACM0" >&2; exit 2; fi
+		echo "error: PORT is empty: run make -C firmware-avr $@ PORT=/dev/ttyACM0" >&2; exit 2; fi
+endef
+
+# The reset avrdude's DTR toggle gives a real Mega; on the virtual board, through its socket.
+define sim_reset
+	@if [ -n "$(SIM_CONTROL)" ]; then python3 -c 'import socket, sys; \
+		s = socket.socket(socket.AF_UNIX); s.connect(sys.argv[1]); s.sendall(b"reset\n"); \
+		sys.exit(0 if s.recv(64).startswith(b"ok") else "error: the virtual board refused reset")' \
+		"$(SIM_CONTROL)"; fi
+endef
+
+flash: $(HEX) ## flash over the bootloader: make flash PORT=/dev/ttyACM0 [HEX=...]
+	$(need_port)
+	@end=0; for e in $$($(AVR_OBJDUMP) -h $(HEX) | awk '$$1 ~ /^[0-9]+$$/ {print "0x"$$4"+0x"$$3}'); \
+	do if [ $$(($$e)) -gt $$end ]; then end=$$(($$e)); fi; done; \
+	if [ $$end -gt $(BOOT_START) ]; then \
+		echo "error: $(HEX) ends at byte $$end, inside the bootloader's boot section (from" \
+		"$(BOOT_START) = 0x3E000): make the firmware smaller" >&2; exit 2; fi
+	$(sim_reset)
 	avrdude -p $(MCU) -c $(AVRDUDE_PROGRAMMER) -P $(AVRDUDE_PORT) -b $(AVRDUDE_BAUD) -D \
-		-U flash:w:$(BUILD)/$(TARGET).hex:i
+		-U flash:w:$(HEX):i || { echo "$(AVRDUDE_HINT)" >&2; exit 1; }
+
+# -V: the stk500v2 bootloader writes EEPROM right but reads it back at twice the address, so
+# avrdude's verify would fail; INFO and GET_WEIGHTS check the weights instead.
+flash-eeprom: ## write weights: make flash-eeprom PORT=/dev/ttyACM0 EEPROM=weights.eep
+	$(need_port)
+	@if [ -z "$(EEPROM)" ] || [ ! -f "$(EEPROM)" ]; then echo "error: EEPROM=$(EEPROM) is not a" \
+		"file: write one with theodolite bearing export-eeprom W.json -o weights.eep" >&2; exit 2; fi
+	$(sim_reset)
+	avrdude -p $(MCU) -c $(AVRDUDE_PROGRAMMER) -P $(AVRDUDE_PORT) -b $(AVRDUDE_BAUD) -D -V \
+		-U eeprom:w:$(EEPROM):i || { echo "$(AVRDUDE_HINT)" >&2; exit 1; }
 
 clean: ## remove build/
 	rm -rf $(BUILD)

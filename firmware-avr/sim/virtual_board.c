@@ -4,6 +4,15 @@
  * file, and resets on request (now, after N cycles, or after N EEPROM byte writes).
  *
  *   virtual_board FIRMWARE.elf [--eeprom FILE] [--control SOCKET] [--measure-rate SECONDS]
+ *   virtual_board --bootloader BOOT.hex --flash FILE [--eeprom FILE] [--control SOCKET]
+ *
+ * With --bootloader it runs as a new Arduino Mega does: flash comes from FILE (256 KiB, created
+ * holding only the bootloader), the bootloader image sits in the boot section at 0x3E000, and
+ * every reset starts there (high fuse 0xD8, BOOTRST). Self-programming (SPM) changes flash; the
+ * file is rewritten whenever the PC leaves the boot section with flash changed, and at exit.
+ * While the PC is in the boot section simulated time is paced to the wall clock, so that the
+ * bootloader's 0.83 s wait for avrdude lasts 0.83 s (free-running it would pass in 0.2 s), and
+ * UART polling does not sleep (simavr's POLL_SLEEP would slow the polling bootloader 75-fold).
  *
  * The first line on stdout is "port: /dev/pts/N"; simavr's own chatter goes to stderr.
  * Control protocol (one line per command, one reply line "ok [value]" or "error <why>"):
@@ -29,13 +38,16 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <avr_adc.h>
 #include <avr_eeprom.h>
 #include <avr_ioport.h>
+#include <avr_uart.h>
 #include <sim_avr.h>
 #include <sim_elf.h>
+#include <sim_hex.h>
 #include <uart_pty.h>
 
 #define MCU_NAME "atmega2560"
@@ -47,6 +59,9 @@
 #define EMITTER_HALF_CYCLES 16000u /* 1 ms at 16 MHz: a 500 Hz square wave */
 #define POLL_EVERY 20000u          /* instructions between control socket polls */
 #define LINE_MAX_BYTES 512
+#define FLASH_BYTES (256u * 1024u)
+#define BOOT_START 0x3E000u      /* byte address: the 8 KiB boot section of high fuse 0xD8 */
+#define PACE_EVERY_CYCLES 16000u /* 1 ms of simulated time between wall-clock checks */
 
 static volatile sig_atomic_t stop_requested;
 static avr_t *avr;
@@ -60,6 +75,9 @@ static const char *eeprom_path;
 static uint64_t reset_at_cycle;      /* 0: none */
 static long reset_after_writes = -1; /* < 0: none */
 static int reset_now;
+static const char *flash_path; /* bootloader mode: the flash file */
+static uint8_t *flash_shadow;  /* the flash as last saved */
+static int in_boot;            /* the PC was in the boot section at the last check */
 static uint64_t conversions, resets, eeprom_writes, led_toggles;
 
 static void on_signal(int sig)
@@ -196,9 +214,117 @@ static avr_t *load_board(const char *elf_path)
     return a;
 }
 
+static int save_flash(const avr_t *a)
+{
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp", flash_path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f || fwrite(a->flash, 1, FLASH_BYTES, f) != FLASH_BYTES || fclose(f) != 0 ||
+        rename(tmp, flash_path) != 0) {
+        fprintf(stderr, "error: cannot write flash file %s: %s\n", flash_path, strerror(errno));
+        return -1;
+    }
+    memcpy(flash_shadow, a->flash, FLASH_BYTES);
+    return 0;
+}
+
+/* The bootloader polls UCSR0A: simavr's default sleep in every poll would slow it 75-fold. */
+static void no_poll_sleep(avr_t *a)
+{
+    uint32_t flags = 0;
+    avr_ioctl(a, AVR_IOCTL_UART_GET_FLAGS('0'), &flags);
+    flags &= ~AVR_UART_FLAG_POLL_SLEEP;
+    avr_ioctl(a, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
+}
+
+/* Bootloader mode: flash from the file (or erased), then the bootloader into its section. */
+static avr_t *load_bootloader_board(const char *hex_path, const char *path)
+{
+    avr_t *a = avr_make_mcu_by_name(MCU_NAME);
+    if (!a) {
+        fprintf(stderr, "error: this simavr has no %s core\n", MCU_NAME);
+        return NULL;
+    }
+    avr_init(a);
+    a->frequency = MCU_HZ;
+    a->vcc = a->avcc = a->aref = VREF_MV;
+    memset(a->flash, 0xFF, FLASH_BYTES);
+    FILE *f = fopen(path, "rb");
+    if (f) {
+        size_t n = fread(a->flash, 1, FLASH_BYTES, f);
+        fclose(f);
+        if (n != FLASH_BYTES) {
+            fprintf(stderr, "error: flash file %s has %zu bytes, expected %u\n", path, n,
+                    FLASH_BYTES);
+            return NULL;
+        }
+    } else if (errno != ENOENT) {
+        fprintf(stderr, "error: cannot open flash file %s: %s\n", path, strerror(errno));
+        return NULL;
+    }
+    ihex_chunk_p chunks = NULL;
+    int count = read_ihex_chunks(hex_path, &chunks);
+    if (count <= 0) {
+        fprintf(stderr, "error: cannot read bootloader image %s (apt install arduino-core-avr)\n",
+                hex_path);
+        return NULL;
+    }
+    for (int i = 0; i < count; i++) {
+        if (chunks[i].baseaddr < BOOT_START || chunks[i].baseaddr + chunks[i].size > FLASH_BYTES) {
+            fprintf(stderr, "error: %s has data at 0x%05x outside the boot section\n", hex_path,
+                    chunks[i].baseaddr);
+            free_ihex_chunks(chunks);
+            return NULL;
+        }
+        memcpy(a->flash + chunks[i].baseaddr, chunks[i].data, chunks[i].size);
+    }
+    free_ihex_chunks(chunks);
+    a->reset_pc = BOOT_START;
+    a->pc = BOOT_START; /* avr_init() reset the core before reset_pc was set */
+    no_poll_sleep(a);
+    flash_path = path;
+    flash_shadow = malloc(FLASH_BYTES);
+    if (!flash_shadow || save_flash(a) != 0) {
+        return NULL;
+    }
+    return a;
+}
+
+static double wall_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+/* Bootloader mode, every PACE_EVERY_CYCLES: keep simulated time from running ahead of the
+ * wall clock inside the boot section, and save flash when the PC leaves it changed. */
+static void boot_section_check(void)
+{
+    static double wall0;
+    static uint64_t cycle0;
+    int boot = avr->pc >= BOOT_START;
+    if (boot && !in_boot) {
+        wall0 = wall_seconds();
+        cycle0 = avr->cycle;
+    }
+    if (boot) {
+        double ahead = (double)(avr->cycle - cycle0) / MCU_HZ - (wall_seconds() - wall0);
+        if (ahead > 0) {
+            usleep((useconds_t)(ahead * 1e6));
+        }
+    } else if (in_boot && memcmp(flash_shadow, avr->flash, FLASH_BYTES) != 0) {
+        save_flash(avr);
+    }
+    in_boot = boot;
+}
+
 static void do_reset(void)
 {
-    avr_reset(avr);
+    avr_reset(avr); /* starts at reset_pc: 0x3E000 in bootloader mode */
+    if (flash_path) {
+        no_poll_sleep(avr);
+    }
     avr->vcc = avr->avcc = avr->aref = VREF_MV;
     resets++;
     reset_now = 0;
@@ -265,9 +391,15 @@ static void control_command(char *line, char *out, size_t cap)
     }
 }
 
-static int listen_fd = -1, client_fd = -1;
-static char client_buf[LINE_MAX_BYTES];
-static size_t client_len;
+/* The host's driver keeps a connection open; a second client (make flash's reset, a test)
+ * may connect beside it. */
+#define CONTROL_CLIENTS 4
+static int listen_fd = -1;
+static struct {
+    int fd; /* -1: free */
+    char buf[LINE_MAX_BYTES];
+    size_t len;
+} clients[CONTROL_CLIENTS] = {{.fd = -1}, {.fd = -1}, {.fd = -1}, {.fd = -1}};
 
 static int open_control(const char *path)
 {
@@ -280,48 +412,78 @@ static int open_control(const char *path)
     unlink(path);
     listen_fd = socket(AF_UNIX, SOCK_STREAM, 0);
     if (listen_fd < 0 || bind(listen_fd, (struct sockaddr *)&addr, sizeof addr) != 0 ||
-        listen(listen_fd, 1) != 0) {
+        listen(listen_fd, CONTROL_CLIENTS) != 0) {
         fprintf(stderr, "error: cannot listen on %s: %s\n", path, strerror(errno));
         return -1;
     }
     return 0;
 }
 
-/* Serve whatever the host sent; never blocks the simulation. */
-static void poll_control(void)
+static void drop_client(int i)
 {
-    struct pollfd p = {.fd = client_fd >= 0 ? client_fd : listen_fd, .events = POLLIN};
-    if (p.fd < 0 || poll(&p, 1, 0) <= 0) {
-        return;
-    }
-    if (client_fd < 0) {
-        client_fd = accept(listen_fd, NULL, NULL);
-        client_len = 0;
-        return;
-    }
-    ssize_t n = read(client_fd, client_buf + client_len, sizeof client_buf - 1 - client_len);
+    close(clients[i].fd);
+    clients[i].fd = -1;
+}
+
+/* Answer every whole line client i has sent. */
+static void serve_client(int i)
+{
+    ssize_t n = read(clients[i].fd, clients[i].buf + clients[i].len,
+                     sizeof clients[i].buf - 1 - clients[i].len);
     if (n <= 0) {
-        close(client_fd);
-        client_fd = -1;
+        drop_client(i);
         return;
     }
-    client_len += (size_t)n;
+    clients[i].len += (size_t)n;
     char *nl;
-    while ((nl = memchr(client_buf, '\n', client_len)) != NULL) {
+    while ((nl = memchr(clients[i].buf, '\n', clients[i].len)) != NULL) {
         *nl = 0;
         char reply[256];
-        control_command(client_buf, reply, sizeof reply);
-        if (write(client_fd, reply, strlen(reply)) < 0) {
-            close(client_fd);
-            client_fd = -1;
+        control_command(clients[i].buf, reply, sizeof reply);
+        if (write(clients[i].fd, reply, strlen(reply)) < 0) {
+            drop_client(i);
             return;
         }
-        size_t used = (size_t)(nl + 1 - client_buf);
-        memmove(client_buf, nl + 1, client_len - used);
-        client_len -= used;
+        size_t used = (size_t)(nl + 1 - clients[i].buf);
+        memmove(clients[i].buf, nl + 1, clients[i].len - used);
+        clients[i].len -= used;
     }
-    if (client_len == sizeof client_buf - 1) {
-        client_len = 0; /* an over-long line: drop it */
+    if (clients[i].len == sizeof clients[i].buf - 1) {
+        clients[i].len = 0; /* an over-long line: drop it */
+    }
+}
+
+/* Serve whatever the hosts sent; never blocks the simulation. */
+static void poll_control(void)
+{
+    if (listen_fd < 0) {
+        return;
+    }
+    struct pollfd p[CONTROL_CLIENTS + 1];
+    p[0] = (struct pollfd){.fd = listen_fd, .events = POLLIN};
+    for (int i = 0; i < CONTROL_CLIENTS; i++) {
+        p[i + 1] = (struct pollfd){.fd = clients[i].fd, .events = POLLIN};
+    }
+    if (poll(p, CONTROL_CLIENTS + 1, 0) <= 0) {
+        return;
+    }
+    for (int i = 0; i < CONTROL_CLIENTS; i++) {
+        if (clients[i].fd >= 0 && p[i + 1].revents) {
+            serve_client(i);
+        }
+    }
+    if (p[0].revents & POLLIN) {
+        int fd = accept(listen_fd, NULL, NULL);
+        for (int i = 0; i < CONTROL_CLIENTS && fd >= 0; i++) {
+            if (clients[i].fd < 0) {
+                clients[i].fd = fd;
+                clients[i].len = 0;
+                fd = -1;
+            }
+        }
+        if (fd >= 0) {
+            close(fd); /* all taken */
+        }
     }
 }
 
@@ -354,9 +516,15 @@ static int measure_rate(double seconds)
 int main(int argc, char **argv)
 {
     const char *elf = NULL, *eeprom_file = NULL, *control = NULL;
+    const char *boot_hex = NULL, *flash_file = NULL;
     double rate_seconds = 0;
+    int bad = 0;
     for (int i = 1; i < argc; i++) {
-        if (strcmp(argv[i], "--eeprom") == 0 && i + 1 < argc) {
+        if (strcmp(argv[i], "--bootloader") == 0 && i + 1 < argc) {
+            boot_hex = argv[++i];
+        } else if (strcmp(argv[i], "--flash") == 0 && i + 1 < argc) {
+            flash_file = argv[++i];
+        } else if (strcmp(argv[i], "--eeprom") == 0 && i + 1 < argc) {
             eeprom_file = argv[++i];
         } else if (strcmp(argv[i], "--control") == 0 && i + 1 < argc) {
             control = argv[++i];
@@ -365,15 +533,16 @@ int main(int argc, char **argv)
         } else if (!elf && argv[i][0] != '-') {
             elf = argv[i];
         } else {
-            elf = NULL;
-            break;
+            bad = 1;
         }
     }
-    if (!elf) {
+    int boot_mode = boot_hex || flash_file;
+    if (bad || (boot_mode ? (elf || !boot_hex || !flash_file || rate_seconds > 0) : !elf)) {
         fprintf(stderr,
                 "usage: %s FIRMWARE.elf [--eeprom FILE] [--control SOCKET] "
-                "[--measure-rate SECONDS]\n",
-                argv[0]);
+                "[--measure-rate SECONDS]\n"
+                "       %s --bootloader BOOT.hex --flash FILE [--eeprom FILE] [--control SOCKET]\n",
+                argv[0], argv[0]);
         return 2;
     }
     /* simavr prints its own messages on stdout; keep stdout for the port line alone. */
@@ -381,7 +550,7 @@ int main(int argc, char **argv)
     int saved_stdout = dup(STDOUT_FILENO);
     dup2(STDERR_FILENO, STDOUT_FILENO);
 
-    avr = load_board(elf);
+    avr = boot_mode ? load_bootloader_board(boot_hex, flash_file) : load_board(elf);
     if (!avr || load_eeprom(eeprom_file) != 0) {
         return 1;
     }
@@ -412,8 +581,13 @@ int main(int argc, char **argv)
     signal(SIGTERM, on_signal);
     int state = cpu_Running;
     uint32_t since_poll = 0;
+    uint64_t paced_at = 0;
     while (!stop_requested && state != cpu_Done && state != cpu_Crashed) {
         state = avr_run(avr);
+        if (flash_path && avr->cycle - paced_at >= PACE_EVERY_CYCLES) {
+            paced_at = avr->cycle;
+            boot_section_check();
+        }
         if (reset_now || (reset_at_cycle && avr->cycle >= reset_at_cycle)) {
             reset_at_cycle = 0;
             do_reset();
@@ -428,6 +602,9 @@ int main(int argc, char **argv)
      * connected; exiting the process closes the pty and ends that thread anyway. */
     if (control) {
         unlink(control);
+    }
+    if (flash_path && memcmp(flash_shadow, avr->flash, FLASH_BYTES) != 0 && save_flash(avr) != 0) {
+        return 1;
     }
     if (state == cpu_Crashed) {
         fprintf(stderr, "error: the firmware crashed at pc=0x%05x\n", avr->pc);

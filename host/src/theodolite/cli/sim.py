@@ -5,15 +5,23 @@ from __future__ import annotations
 
 import signal
 import sys
+import tempfile
 import threading
+from pathlib import Path
 
 from theodolite.cli import add_command
+from theodolite.errors import TheodoliteError
 
 
 def _board(args) -> int:
     from theodolite.dev.board import VirtualBoard
 
-    board = VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom)
+    if args.flash and not args.bootloader:
+        raise TheodoliteError("--flash keeps the bootloader mode's flash: add --bootloader")
+    flash = None
+    if args.bootloader:
+        flash = Path(args.flash) if args.flash else Path(tempfile.mkdtemp()) / "flash.bin"
+    board = VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom, flash=flash)
     with board:
         if args.bearing is not None:
             board.set_neighbour(args.bearing, args.distance)
@@ -26,6 +34,13 @@ def _board(args) -> int:
             file=sys.stderr,
             flush=True,
         )
+        if flash is not None:
+            print(
+                f"bootloader mode, flash {flash}: make -C firmware-avr flash PORT={board.port} "
+                f"SIM_CONTROL={board.control_path}",
+                file=sys.stderr,
+                flush=True,
+            )
         done = threading.Event()
         signal.signal(signal.SIGTERM, lambda *_: done.set())
         try:
@@ -43,7 +58,7 @@ def register(subparsers) -> None:
     p = add_command(
         subparsers,
         "board",
-        help="the virtual Mona board: firmware ELF in simavr, UART0 on a pty",
+        help="the virtual Mona board: firmware ELF (or the bootloader) in simavr, UART0 on a pty",
         description="Start the virtual Mona board and print 'port: /dev/pts/N' first; point "
         "any theodolite bearing command at that port. The second line names the control "
         "socket (docs/firmware-avr.md). Runs until Ctrl-C.",
@@ -52,6 +67,17 @@ def register(subparsers) -> None:
         "--eeprom",
         help="file holding the 4 KiB EEPROM across runs (created if missing; default: a "
         "temporary file)",
+    )
+    p.add_argument(
+        "--bootloader",
+        action="store_true",
+        help="run as a new Arduino Mega: the STK500v2 bootloader (arduino-core-avr) starts at "
+        "every reset, and flash is what avrdude writes (make -C firmware-avr flash)",
+    )
+    p.add_argument(
+        "--flash",
+        help="with --bootloader: file holding the 256 KiB flash across runs (created holding "
+        "only the bootloader; default: a temporary file)",
     )
     p.add_argument("--robot-seed", type=int, default=0, help="the simulated robot (%(default)s)")
     p.add_argument("--bearing", type=float, help="start with a neighbour at this bearing, deg")

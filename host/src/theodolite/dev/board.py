@@ -23,6 +23,11 @@ from theodolite.dev import checkout
 from theodolite.errors import TheodoliteError
 
 BOOT_TIMEOUT_S = 10.0  # until the harness prints its port line
+# Debian's arduino-core-avr: the Arduino Mega 2560 STK500v2 ("wiring") bootloader, built
+BOOTLOADER_HEX = Path(
+    "/usr/share/arduino/hardware/arduino/avr/bootloaders/stk500v2/stk500boot_v2_mega2560.hex"
+)
+BOOTLOADER_WAIT_S = 0.83  # from reset until the bootloader starts the application
 CONTROL_TIMEOUT_S = 5.0  # one control command and its reply
 VREF_MV = 5000.0  # the harness's AVcc; simavr converts with floor(mv * 1023 / VREF)
 ADC_SCALE = 1023
@@ -45,6 +50,10 @@ class VirtualBoard:
     eeprom: a file that holds the 4 KiB EEPROM across restarts (created when missing); None
     keeps it in a temporary file for the board's lifetime (it still survives reset()).
     elf, harness: default to the checkout's build outputs (theodolite.dev.checkout).
+    flash: bootloader mode, as a new Arduino Mega: this file holds the 256 KiB flash across
+    runs (created holding only the bootloader), every reset starts the bootloader, and what
+    avrdude writes through the pty (`make -C firmware-avr flash PORT=... SIM_CONTROL=...`) is
+    what runs; the ELF is not loaded.
     """
 
     def __init__(
@@ -55,12 +64,20 @@ class VirtualBoard:
         robot_seed: int = 0,
         eeprom: Path | str | None = None,
         heterogeneity: float = 1.0,
+        flash: Path | str | None = None,
     ):
+        self.flash = Path(flash) if flash is not None else None
+        if self.flash is not None and not BOOTLOADER_HEX.exists():
+            raise SimulatorError(
+                f"the Mega 2560 bootloader {BOOTLOADER_HEX} is missing: apt install "
+                "arduino-core-avr (make deps installs it)"
+            )
         if elf is None or harness is None:
             tree = checkout.find("the virtual Mona board")
             elf = tree.firmware_elf if elf is None else elf
             harness = tree.virtual_board if harness is None else harness
-        for path, what in ((elf, "firmware ELF"), (harness, "simavr harness")):
+        needed = [(harness, "simavr harness")] + ([] if self.flash else [(elf, "firmware ELF")])
+        for path, what in needed:
             if not Path(path).exists():
                 raise SimulatorError(f"{what} {path} is missing: run make -C firmware-avr all sim")
         self.elf = Path(elf)
@@ -83,10 +100,13 @@ class VirtualBoard:
     # ------------------------------------------------------------------ process
 
     def start(self) -> VirtualBoard:
+        image = [str(self.elf)]
+        if self.flash is not None:
+            image = ["--bootloader", str(BOOTLOADER_HEX), "--flash", str(self.flash)]
         self._proc = subprocess.Popen(
             [
                 str(self.harness),
-                str(self.elf),
+                *image,
                 "--eeprom",
                 str(self.eeprom),
                 "--control",
