@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PYTEST_MARKERS ?= not slow
 
-.PHONY: help deps test test-all protocol firmware sim fpga-lint lint format wheel demo bench clean
+.PHONY: help deps test test-all protocol firmware sim board-bootloader fpga-lint lint format wheel demo bench clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 12
@@ -27,6 +27,10 @@ firmware: deps ## build the AVR firmware (firmware-avr/build/mona.elf, .hex, .ee
 
 sim: deps ## build the virtual Mona board (simavr harness)
 	@$(MAKE) --no-print-directory -C firmware-avr sim
+
+FLASH ?= mona-flash.bin
+board-bootloader: sim ## the virtual board as a new Arduino Mega (flash in FLASH); make flash targets it
+	@$(VENV)/bin/theodolite sim board --bootloader --flash $(FLASH)
 
 fpga-lint: deps ## verilator --lint-only -Wall over fpga/rtl
 	@$(MAKE) --no-print-directory -C fpga lint
