@@ -5,6 +5,7 @@ avrdude writes and verifies the firmware through the pty, and the board then run
 from __future__ import annotations
 
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -157,3 +158,14 @@ def _hex_image(path: Path) -> bytes:
             data.extend(b"\xff" * (end - len(data)))
             data[base + addr : end] = payload
     return bytes(data)
+
+
+def test_a_flash_file_without_bootloader_mode_is_a_one_line_error(firmware_build):
+    proc = subprocess.run(
+        [sys.executable, "-m", "theodolite.cli", "sim", "board", "--flash", "x.bin"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 1 and "add --bootloader" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1

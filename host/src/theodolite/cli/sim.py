@@ -3,6 +3,7 @@ the simulators (what `make demo` runs). Both run the checkout's builds (theodoli
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import tempfile
@@ -18,39 +19,48 @@ def _board(args) -> int:
 
     if args.flash and not args.bootloader:
         raise TheodoliteError("--flash keeps the bootloader mode's flash: add --bootloader")
-    flash = None
-    if args.bootloader:
-        flash = Path(args.flash) if args.flash else Path(tempfile.mkdtemp()) / "flash.bin"
-    board = VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom, flash=flash)
-    with board:
-        if args.bearing is not None:
-            board.set_neighbour(args.bearing, args.distance)
-        if args.ambient:
-            board.set_ambient(args.ambient)
-        print(f"port: {board.port}", flush=True)
-        print(f"control: {board.control_path}", flush=True)
+    with contextlib.ExitStack() as stack:
+        flash = None
+        if args.bootloader and args.flash:
+            flash = Path(args.flash)
+        elif args.bootloader:
+            flash = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "flash.bin"
+        board = stack.enter_context(
+            VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom, flash=flash)
+        )
+        return _serve(board, args, flash)
+
+
+def _serve(board, args, flash) -> int:
+    """Run `board` until Ctrl-C or SIGTERM, telling the user where it is."""
+    if args.bearing is not None:
+        board.set_neighbour(args.bearing, args.distance)
+    if args.ambient:
+        board.set_ambient(args.ambient)
+    print(f"port: {board.port}", flush=True)
+    print(f"control: {board.control_path}", flush=True)
+    print(
+        f"robot seed {args.robot_seed}, EEPROM {board.eeprom}; Ctrl-C stops",
+        file=sys.stderr,
+        flush=True,
+    )
+    if flash is not None:
         print(
-            f"robot seed {args.robot_seed}, EEPROM {board.eeprom}; Ctrl-C stops",
+            f"bootloader mode, flash {flash}: make -C firmware-avr flash PORT={board.port} "
+            f"SIM_CONTROL={board.control_path}",
             file=sys.stderr,
             flush=True,
         )
-        if flash is not None:
-            print(
-                f"bootloader mode, flash {flash}: make -C firmware-avr flash PORT={board.port} "
-                f"SIM_CONTROL={board.control_path}",
-                file=sys.stderr,
-                flush=True,
-            )
-        done = threading.Event()
-        signal.signal(signal.SIGTERM, lambda *_: done.set())
-        try:
-            while board.alive() and not done.wait(0.5):
-                pass
-        except KeyboardInterrupt:
+    done = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: done.set())
+    try:
+        while board.alive() and not done.wait(0.5):
             pass
-        if not board.alive():
-            print(f"error: the virtual board stopped: {board.log().strip()}", file=sys.stderr)
-            return 1
+    except KeyboardInterrupt:
+        pass
+    if not board.alive():
+        print(f"error: the virtual board stopped: {board.log().strip()}", file=sys.stderr)
+        return 1
     return 0
 
 
