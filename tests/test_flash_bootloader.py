@@ -77,10 +77,14 @@ def test_a_fresh_board_holds_only_the_bootloader_and_runs_what_avrdude_writes(bo
         assert client.get_weights() == quantize(weights())
 
 
-def test_reflashing_keeps_the_eeprom_weights(bootloader_board):
+def test_reflashing_over_another_image_keeps_the_eeprom_weights(bootloader_board, tmp_path):
     from theodolite.bearing.kernel import quantize
 
-    assert make_flash(bootloader_board).returncode == 0
+    # the "older" image: this firmware with other bytes in a page beyond its end
+    older = tmp_path / "older.hex"
+    lines = (REPO / "firmware-avr" / "build" / "mona.hex").read_text().splitlines(keepends=True)
+    older.write_text("".join(lines[:-1]) + _record(0, 0x8000, bytes(range(16))) + lines[-1])
+    assert make_flash(bootloader_board, f"HEX={older}").returncode == 0
     time.sleep(APP_START_S)
     with connect(bootloader_board) as client:
         slot, seq = client.upload(weights())
@@ -91,6 +95,8 @@ def test_reflashing_keeps_the_eeprom_weights(bootloader_board):
         info = client.info()
         assert (info.weight_status, info.weight_seq) == (slot, seq)
         assert client.get_weights() == quantize(weights())
+    current = _hex_image(REPO / "firmware-avr" / "build" / "mona.hex")
+    assert bootloader_board.flash.read_bytes()[: len(current)] == current
 
 
 def test_weights_written_by_avrdude_are_the_boards_after_a_reset(bootloader_board, tmp_path):
