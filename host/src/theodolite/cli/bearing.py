@@ -19,7 +19,13 @@ from theodolite import progress
 from theodolite.bearing import dataset as ds_mod
 from theodolite.bearing import eeprom_image, model, optimize, plans
 from theodolite.bearing import evaluate as ev_mod
-from theodolite.bearing.calibration import OPTIMIZERS, Calibration, FitSettings, calibrate
+from theodolite.bearing.calibration import (
+    AGREEMENT_LIMIT_DEG,
+    OPTIMIZERS,
+    Calibration,
+    FitSettings,
+    calibrate,
+)
 from theodolite.bearing.client import EMIT_MODES, MonaClient, rate_to_sets
 from theodolite.bearing.layout import fmt_deg, relayout
 from theodolite.bearing.report import mean_error_table, rms_cell_table
@@ -262,7 +268,7 @@ def _print_calibration(args, cal: Calibration) -> None:
         f"seed {args.seed}: {cal.result.seconds:.3f} s"
     )
     if cal.engine == "kernel":
-        verdict = "ok" if cal.agreement_ok else "ABOVE the 0.02 deg limit"
+        verdict = "ok" if cal.agreement_ok else f"ABOVE the {AGREEMENT_LIMIT_DEG} deg limit"
         print(
             f"scored with the firmware kernel; float model within {cal.agreement_deg:.4f} deg "
             f"({verdict})"

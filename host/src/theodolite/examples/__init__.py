@@ -23,11 +23,5 @@ def files() -> list[Path]:
     return [Path(str(root / name)) for name in DESCRIPTIONS]
 
 
-def path(name: str) -> Path:
-    if name not in DESCRIPTIONS:
-        raise KeyError(f"no example {name!r}; there are {', '.join(DESCRIPTIONS)}")
-    return Path(str(resources.files(__name__) / name))
-
-
 def describe(name: str) -> str:
     return DESCRIPTIONS[name]
