@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 PYTEST_MARKERS ?= not slow
 
-.PHONY: help deps test test-all protocol firmware sim board-bootloader fpga-lint lint format wheel demo bench clean
+.PHONY: help deps test test-all protocol firmware sim board-bootloader fpga-lint lint format wheel demo bench reliability clean
 
 help: ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 12
@@ -53,6 +53,12 @@ demo: deps ## the main job on the simulators, step by step; outputs in demo-out/
 
 bench: deps ## every subsystem's benchmark; bench-out/REPORT.md and report.json
 	@$(PY) -m theodolite.dev.benchreport --out bench-out
+
+SEED ?= 1
+SCALE ?= full
+CAMPAIGN ?=
+reliability: deps firmware sim ## fuzzing, power cuts, faults, bad input; replay: SEED=n CAMPAIGN=name SCALE=one
+	@$(PY) -m theodolite.dev.reliability $(if $(CAMPAIGN),--campaign $(CAMPAIGN)) --seed $(SEED) --scale $(SCALE)
 
 clean: ## remove build outputs (keeps .venv)
 	@$(MAKE) --no-print-directory -C firmware-avr clean
