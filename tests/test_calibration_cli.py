@@ -182,11 +182,11 @@ def test_bad_settings_are_one_line_errors_and_write_nothing(
 ):
     out_path = tmp_path / "w.json"
     code, _, err = run(capsys, "calibrate", data_csv, *extra, "--engine", "float", "-o", out_path)
-    assert code == 1
+    assert code == 2
     assert err.startswith("error: ") and message in err and "Traceback" not in err
     assert not out_path.exists()
 
 
 def test_missing_dataset_is_a_clear_error(tmp_path, capsys):
     code, _, err = run(capsys, "calibrate", tmp_path / "none.csv", "-o", tmp_path / "w.json")
-    assert code == 1 and "no such dataset file" in err
+    assert code == 2 and "no such dataset file" in err

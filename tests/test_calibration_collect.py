@@ -33,5 +33,5 @@ def test_collect_on_the_virtual_board_matches_the_scene_and_resumes(
 
 
 def test_collect_needs_exactly_one_source(tmp_path, capsys):
-    assert main(["bearing", "collect", "-o", str(tmp_path / "x.csv")]) == 1
+    assert main(["bearing", "collect", "-o", str(tmp_path / "x.csv")]) == 2
     assert "either --port PORT" in capsys.readouterr().err

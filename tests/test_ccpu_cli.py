@@ -33,7 +33,7 @@ def simulate(*args: str) -> subprocess.CompletedProcess:
 )
 def test_bad_requests_get_one_line_errors(args, message):
     proc = simulate(*args)
-    assert proc.returncode == 1
+    assert proc.returncode == 2
     errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
     assert len(errors) == 1 and message in errors[0], proc.stderr
     assert "Traceback" not in proc.stderr

@@ -57,7 +57,7 @@ def test_invalid_weights_file_is_refused_before_the_board_is_touched(board, tmp_
     doc = {"format": "theodolite.bearing-weights/1", "eta": [1] * 8, "lambda": [1] * 7 + [3]}
     bad.write_text(json.dumps(doc))
     rc, out, err = run(capsys, "bearing", "upload", str(bad), "--port", board.port)
-    assert rc == 1 and out == ""
+    assert rc == 2 and out == ""
     assert err.startswith(f"error: {bad}: lambda[7] (IR8) is 3.0") and err.count("\n") == 1
     assert board.eeprom_bytes() == before
 
@@ -94,7 +94,7 @@ def test_export_eeprom_image_boots_the_board(firmware_build, tmp_path, capsys):
         assert client.weight_store() == ("SLOT_A", 7)
     assert eeprom_image.weights_in_image(image.read_bytes())[1:] == ("A", 7)
     rc, _, err = run(capsys, "bearing", "export-eeprom", str(src), "-o", str(tmp_path / "x.txt"))
-    assert rc == 1 and "name it .eep or .hex" in err
+    assert rc == 2 and "name it .eep or .hex" in err
 
 
 def test_a_silent_port_gets_a_clear_error(capsys):

@@ -47,7 +47,7 @@ def test_json_has_the_documented_keys(tmp_path, capsys):
 def test_bad_dataset_names_line_and_column(tmp_path, capsys):
     path = tmp_path / "d.csv"
     path.write_text(",".join(dataset.COLUMNS) + "\n15,6,0,100,20,0,0,0,0,0,x\n")
-    assert main(["bearing", "evaluate", str(path)]) == 1
+    assert main(["bearing", "evaluate", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.strip() == f"error: {path}:2:11: column ir8: 'x' is not a number"
 

@@ -173,5 +173,5 @@ def test_a_flash_file_without_bootloader_mode_is_a_one_line_error(firmware_build
         text=True,
         timeout=60,
     )
-    assert proc.returncode == 1 and "add --bootloader" in proc.stderr
+    assert proc.returncode == 2 and "add --bootloader" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1

@@ -125,4 +125,4 @@ def test_cli_plan_writes_png_and_plan(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert bad.returncode == 1 and "not JSON" in bad.stderr and "Traceback" not in bad.stderr
+    assert bad.returncode == 2 and "not JSON" in bad.stderr and "Traceback" not in bad.stderr

@@ -101,9 +101,9 @@ def test_cli_setup_init_then_check(tmp_path):
     assert run(str(path), "--init", "--baseline", "512").returncode == 0
     assert load_setup(path).baseline_mm == 512.0
     again = run(str(path), "--init")
-    assert again.returncode == 1 and "exists" in again.stderr
+    assert again.returncode == 2 and "exists" in again.stderr
     shown = run(str(path))
     assert shown.returncode == 0 and parse_setup(shown.stdout) == load_setup(path)
     path.write_text(path.read_text().replace("direction = 1", "direction = 0", 1))
     bad = run(str(path))
-    assert bad.returncode == 1 and "line" in bad.stderr and "Traceback" not in bad.stderr
+    assert bad.returncode == 2 and "line" in bad.stderr and "Traceback" not in bad.stderr

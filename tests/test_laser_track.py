@@ -172,7 +172,7 @@ def test_track_refuses_a_missing_port_and_replay_a_foreign_file(tmp_path):
     (tmp_path / "x.ndjson").write_text("{}\n")
     proc = laser_cli("replay", str(tmp_path / "x.ndjson"))
     _, err = proc.communicate(timeout=DEADLINE_S)
-    assert proc.returncode == 1 and "not a laser session log" in err
+    assert proc.returncode == 2 and "not a laser session log" in err
 
 
 def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
@@ -236,7 +236,7 @@ def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
 def test_track_source_arguments_are_checked(args, message):
     proc = laser_cli("track", *args)
     _, err = proc.communicate(timeout=DEADLINE_S)
-    assert proc.returncode == 1 and message in err and "Traceback" not in err
+    assert proc.returncode == 2 and message in err and "Traceback" not in err
 
 
 @pytest.mark.hdl

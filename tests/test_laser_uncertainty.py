@@ -82,7 +82,7 @@ def test_cli_triangulate_json_has_the_documented_keys():
 )
 def test_cli_triangulate_bad_input_is_one_line(args, words):
     proc = laser("triangulate", "--baseline", "400", *args)
-    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert proc.stderr.startswith("error:") and words in proc.stderr
     assert proc.stderr.count("\n") == 1
 

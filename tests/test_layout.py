@@ -57,7 +57,7 @@ def test_fmt_deg_strips_zeros():
 def test_layout_of_a_bad_file_is_one_line_error(tmp_path, capsys):
     path = tmp_path / "w.json"
     path.write_text("{not json")
-    assert main(["bearing", "layout", str(path)]) == 1
+    assert main(["bearing", "layout", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
 

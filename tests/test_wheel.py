@@ -167,12 +167,12 @@ def test_laser_triangulate_error_and_replay_of_the_shipped_session(installed):
 def test_what_needs_the_checkout_says_so_in_one_line(installed):
     for args in (("sim", "board"), ("laser", "simulate", "--position", "1000,0,0")):
         proc = installed.run(*args, check=False)
-        assert proc.returncode == 1, args
+        assert proc.returncode == 2, args
         errors = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
         assert len(errors) == 1 and "checkout" in errors[0] and "Traceback" not in proc.stderr
         assert proc.stderr.strip().splitlines()[-1] == errors[0]
     proc = installed.run("--checkout", str(installed.work), "sim", "board", check=False)
-    assert proc.returncode == 1 and "is not a theodolite checkout" in proc.stderr
+    assert proc.returncode == 2 and "is not a theodolite checkout" in proc.stderr
 
 
 @pytest.mark.avr

@@ -9,12 +9,13 @@ when a reply does not come. The laser tracker reads raw bytes from a SerialPort 
 from __future__ import annotations
 
 import sys
+import termios
 import time
 from collections.abc import Callable
 
 import serial
 
-from theodolite.errors import TheodoliteError
+from theodolite.errors import DeviceFailure
 from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
 
 DEFAULT_BAUD = 115200
@@ -22,10 +23,17 @@ REPLY_TIMEOUT_S = 2.0  # the firmware answers within ms; simavr on a loaded mach
 READ_CHUNK_TIMEOUT_S = 0.02  # pyserial read granularity while waiting for a reply
 
 Trace = Callable[[str, bytes], None]  # (">" or "<", the bytes written or read)
+# What pyserial raises when the device goes away under it: termios.error from tcdrain and
+# tcsetattr is no OSError.
+LINK_ERRORS = (serial.SerialException, OSError, termios.error)
 
 
-class TransportError(TheodoliteError):
+class TransportError(DeviceFailure):
     """The serial link failed: cannot open, no reply, or a corrupted reply."""
+
+
+class PortVanished(TransportError):
+    """The port stopped working while open: the device was unplugged, reset or killed."""
 
 
 class NoReply(TransportError):
@@ -55,32 +63,47 @@ class SerialPort:
         self.baud = baud
         try:
             self._serial = serial.serial_for_url(url, baudrate=baud, timeout=timeout)
-        except (serial.SerialException, OSError, ValueError) as exc:
-            raise TransportError(f"cannot open {url}: {exc}: check the port name") from None
+        except (*LINK_ERRORS, ValueError) as exc:
+            reason = _reason(exc)
+            raise TransportError(f"cannot open {url}: {reason}: check the port name") from None
 
     def read(self) -> bytes:
         """The bytes that arrived (b"" when none did within the timeout)."""
         try:
             data: bytes = self._serial.read(max(1, self._serial.in_waiting))
-        except (serial.SerialException, OSError) as exc:
-            raise TransportError(f"reading {self.url} failed: {exc}") from None
+        except LINK_ERRORS as exc:
+            raise PortVanished(f"reading {self.url} failed: {_reason(exc)}{_GONE}") from None
         return data
 
     def write(self, data: bytes) -> None:
         try:
             self._serial.write(data)
             self._serial.flush()
-        except (serial.SerialException, OSError) as exc:
-            raise TransportError(f"writing to {self.url} failed: {exc}") from None
+        except LINK_ERRORS as exc:
+            raise PortVanished(f"writing to {self.url} failed: {_reason(exc)}{_GONE}") from None
 
     def close(self) -> None:
-        self._serial.close()
+        try:
+            self._serial.close()
+        except LINK_ERRORS:
+            pass  # a port that vanished is closed as far as anyone can tell
 
     def __enter__(self) -> SerialPort:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_GONE = ": was the device unplugged or reset? check it and the cable, then try again"
+
+
+def _reason(exc: BaseException) -> str:
+    """pyserial's message, or errno's text, on one line."""
+    if isinstance(exc, termios.error) and len(exc.args) == 2:
+        return str(exc.args[1])
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    return " ".join(str(text).split())
 
 
 class SerialTransport:

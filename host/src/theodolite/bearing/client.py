@@ -3,20 +3,27 @@
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
-from theodolite.bearing.weights import WINDOWS, Weights
-from theodolite.errors import TheodoliteError
+from theodolite.bearing.scene import ADC_MAX
+from theodolite.bearing.weights import SENSORS, WINDOWS, Weights, WeightsError
+from theodolite.errors import DeviceFailure, TheodoliteError
 from theodolite.protocol import messages
 from theodolite.protocol.mona_spec import PROTOCOL
-from theodolite.transport import CorruptFrame, NoReply, SerialTransport
+from theodolite.transport import REPLY_TIMEOUT_S, CorruptFrame, NoReply, SerialTransport
 
 REQUEST_RETRIES = 2  # extra attempts after a lost or corrupted reply
 READ_RAW_MAX_SETS = 16  # the firmware averages at most this many measurement sets
 STREAM_REPLY_TIMEOUT_S = 2.0  # between streamed frames at the slowest rate, with simavr lag
+# A request's whole life, retries included: a board that keeps streaming BEARING frames while
+# the reply is lost must not keep the host waiting.
+REQUEST_DEADLINE_S = (1 + REQUEST_RETRIES) * REPLY_TIMEOUT_S
+STREAM_BACKLOG = 64  # BEARING frames kept while a request waits; older ones are dropped
 BAM16_DEG = 360.0 / 65536.0  # the firmware's bearing unit
 WINDOW_NAMES = {PROTOCOL.enums["window"][w.upper()]: w for w in WINDOWS}
 SLOT_NAMES = {v: k for k, v in PROTOCOL.enums["weight_status"].items()}
@@ -24,7 +31,7 @@ EMIT_MODES = {k.lower(): v for k, v in PROTOCOL.enums["emit"].items()}
 NO_NEIGHBOUR = PROTOCOL.enums["bearing_status"]["NO_NEIGHBOUR"]
 
 
-class DeviceError(TheodoliteError):
+class DeviceError(DeviceFailure):
     """The board answered a request with ERROR."""
 
     def __init__(self, request: str, code: int):
@@ -34,8 +41,35 @@ class DeviceError(TheodoliteError):
         super().__init__(f"the board refused {request}: {self.code_name}")
 
 
-class VersionMismatch(TheodoliteError):
+class VersionMismatch(DeviceFailure):
     """The firmware speaks a different protocol major version or schema."""
+
+
+class BadReply(DeviceFailure):
+    """A reply with a good CRC whose values the protocol does not allow."""
+
+
+def _check_reply(reply: messages.Decoded) -> messages.Decoded:
+    """Every enum field holds one of its values, and intensities lie in the ADC's range."""
+    msg = next(m for m in PROTOCOL.messages if m.name == reply.name)
+    layout = msg.to_host
+    assert layout is not None  # decode() found the reply by its to_host layout
+    for f in layout.fields:
+        value = reply.fields[f.name]
+        if f.enum is not None and value not in PROTOCOL.enums[f.enum].values():
+            raise BadReply(
+                f"{reply.name} reply has {f.name} = {value}, which is no {f.enum} value: "
+                "is the firmware from this checkout? (theodolite bearing info)"
+            )
+    for name, top in (("s", ADC_MAX), ("active", SENSORS), ("centre", SENSORS - 1)):
+        values = reply.fields.get(name)
+        values = (values,) if isinstance(values, int) else values
+        if values is not None and any(v > top for v in values):
+            raise BadReply(
+                f"{reply.name} reply has {name} = {max(values)}, above its range 0..{top}: "
+                "firmware bug, or not a Mona board"
+            )
+    return reply
 
 
 @dataclass(frozen=True)
@@ -94,7 +128,8 @@ class MonaClient:
     def __init__(self, transport: SerialTransport):
         self.transport = transport
         self._seq = 0
-        self._streamed: list[messages.Decoded] = []
+        self._streamed: deque[messages.Decoded] = deque(maxlen=STREAM_BACKLOG)
+        self.stream_errors = 0  # corrupted or undecodable frames skipped by streamed()
 
     @classmethod
     def open(cls, port: str, **kwargs) -> MonaClient:
@@ -121,36 +156,47 @@ class MonaClient:
         self.close()
 
     def request(self, name: str, **fields) -> dict:
-        """Send one request and return the fields of its reply; raises DeviceError on ERROR."""
+        """Send one request and return the fields of its reply; raises DeviceError on ERROR,
+        NoReply when no reply came within REQUEST_DEADLINE_S (retries included)."""
         last_error: Exception | None = None
+        deadline = time.monotonic() + REQUEST_DEADLINE_S
         for _ in range(1 + REQUEST_RETRIES):
+            if time.monotonic() >= deadline:
+                break
             self._seq = (self._seq + 1) & 0xFF
             self.transport.send(messages.encode(PROTOCOL, name, "to_device", self._seq, **fields))
             try:
-                reply = self._reply_for(self._seq)
+                reply = self._reply_for(self._seq, deadline)
             except (NoReply, CorruptFrame) as exc:
                 last_error = exc
                 continue
             if reply.name == "ERROR":
                 raise DeviceError(name, reply.fields["code"])
             if reply.name != name:
-                raise TheodoliteError(f"{name} was answered with {reply.name}: firmware bug?")
+                raise BadReply(f"{name} was answered with {reply.name}: firmware bug?")
             return reply.fields
-        assert last_error is not None
-        raise last_error
+        raise last_error or self._past_deadline(name)
 
-    def _reply_for(self, seq: int) -> messages.Decoded:
+    def _past_deadline(self, name: str) -> NoReply:
+        return NoReply(
+            f"{name}: no reply from {self.transport.port} within the request deadline of "
+            f"{REQUEST_DEADLINE_S:g} s: is the firmware running at {self.transport.baud} baud?"
+        )
+
+    def _reply_for(self, seq: int, deadline: float) -> messages.Decoded:
         while True:  # drop stale replies to earlier, retried requests; keep streamed frames
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise self._past_deadline(f"request {seq}")
             try:
-                reply = messages.decode(PROTOCOL, self.transport.receive(), "to_host")
+                payload = self.transport.receive(min(REPLY_TIMEOUT_S, left))
+                reply = messages.decode(PROTOCOL, payload, "to_host")
             except messages.MessageError as exc:
-                raise TheodoliteError(
-                    f"undecodable reply from {self.transport.port}: {exc}"
-                ) from None
+                raise BadReply(f"undecodable reply from {self.transport.port}: {exc}") from None
             if reply.name == "BEARING":
                 self._streamed.append(reply)
             elif reply.seq == seq:
-                return reply
+                return _check_reply(reply)
 
     def ping(self) -> PingInfo:
         f = self.request("PING")
@@ -179,6 +225,11 @@ class MonaClient:
 
     def info(self) -> BoardInfo:
         f = self.request("INFO")
+        if not f["set_us"] or not f["samples"]:
+            raise BadReply(
+                f"INFO reports {f['samples']} samples in {f['set_us']} us per set: the board's "
+                "sampling is not configured (firmware bug?)"
+            )
         emit_names = {v: k for k, v in EMIT_MODES.items()}
         return BoardInfo(
             firmware_version=f"{f['fw_major']}.{f['fw_minor']}.{f['fw_patch']}",
@@ -205,7 +256,12 @@ class MonaClient:
 
     def get_weights(self) -> Weights:
         f = self.request("GET_WEIGHTS")
-        return Weights(tuple(f["eta"]), tuple(f["lam"]), WINDOW_NAMES[f["window"]], f["robot_id"])
+        try:
+            return Weights(
+                tuple(f["eta"]), tuple(f["lam"]), WINDOW_NAMES[f["window"]], f["robot_id"]
+            )
+        except WeightsError as exc:
+            raise BadReply(f"the board holds weights no firmware should accept: {exc}") from None
 
     def weight_store(self) -> tuple[str, int]:
         """(DEFAULTS | SLOT_A | SLOT_B, sequence number) of the weights in use."""
@@ -229,8 +285,27 @@ class MonaClient:
         firmware stores for `weights` (their Q2.14 codes); returns (slot, sequence number)."""
         from theodolite.bearing.kernel import quantize
 
-        slot, seq = self.set_weights(weights)
-        back, expected = self.get_weights(), quantize(weights)
+        check = f"check with `theodolite bearing info --port {self.transport.port}`"
+        try:
+            slot, seq = self.set_weights(weights)
+        except DeviceError:
+            raise  # the board refused: nothing was written
+        except DeviceFailure as exc:
+            raise DeviceFailure(
+                f"{exc}; SET_WEIGHTS was sent, so the board may or may not hold the new "
+                f"weights: {check} (slot and sequence) and upload again"
+            ) from None
+        except KeyboardInterrupt:
+            raise KeyboardInterrupt(
+                f"during SET_WEIGHTS: the board may or may not hold the new weights: {check}"
+            ) from None
+        try:
+            back, expected = self.get_weights(), quantize(weights)
+        except (DeviceFailure, KeyboardInterrupt) as exc:
+            done = f"the new weights were committed (slot {slot.split('_')[1]}, sequence {seq})"
+            if isinstance(exc, KeyboardInterrupt):
+                raise KeyboardInterrupt(f"{done} but not read back: {check}") from None
+            raise DeviceFailure(f"{done} but reading them back failed: {exc}; {check}") from None
         if back != expected:
             raise TheodoliteError(
                 f"read-back differs after the commit (slot {slot}, seq {seq}): board has "
@@ -261,11 +336,22 @@ class MonaClient:
         self._streamed.clear()
 
     def streamed(self, timeout: float = STREAM_REPLY_TIMEOUT_S) -> Iterator[Bearing]:
-        """Streamed bearings as they arrive (after start_stream); stops on a silent link."""
+        """Streamed bearings as they arrive (after start_stream); raises NoReply when no
+        BEARING came for `timeout` s. Corrupted and undecodable frames are skipped (counted
+        in stream_errors); a BEARING with impossible values is a BadReply."""
+        last = time.monotonic()
         while True:
             while self._streamed:
-                yield Bearing.from_fields(self._streamed.pop(0).fields)
-            reply = messages.decode(PROTOCOL, self.transport.receive(timeout), "to_host")
+                last = time.monotonic()
+                yield Bearing.from_fields(_check_reply(self._streamed.popleft()).fields)
+            left = last + timeout - time.monotonic()
+            if left <= 0:
+                raise NoReply(f"no BEARING from {self.transport.port} for {timeout:g} s")
+            try:
+                reply = messages.decode(PROTOCOL, self.transport.receive(left), "to_host")
+            except (CorruptFrame, messages.MessageError):
+                self.stream_errors += 1
+                continue
             if reply.name == "BEARING":
                 self._streamed.append(reply)
 

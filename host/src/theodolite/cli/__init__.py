@@ -3,7 +3,8 @@
 One module per command group (GROUPS). Each declares register(subparsers), which adds its
 commands with `add_command(...)` and sets `handler=`; a handler parses nothing itself, calls
 the core (or the dev layer for the simulators), prints, and returns the exit code. Errors reach
-the user through one mapping (EXIT_CODES): one line on stderr, no traceback.
+the user through one mapping in main(): one line on stderr, no traceback, and the error's
+exit_code (EXIT_USAGE for what the user gave, EXIT_DEVICE for a device or link that failed).
 """
 
 from __future__ import annotations
@@ -43,8 +44,8 @@ GROUPS = {  # group: (help, the module that registers its commands)
     ),
     "examples": ("the example files that ship with the package", "theodolite.cli.examples"),
 }
-EXIT_ERROR = 1  # a TheodoliteError: bad input, a missing file, a device that does not answer
-EXIT_USAGE = 2  # argparse's own code for a bad command line
+EXIT_DEVICE = 1  # errors.DeviceFailure: a device, its link or a simulator failed
+EXIT_USAGE = 2  # argparse's own code for a bad command line, and any other TheodoliteError
 EXIT_INTERRUPTED = 130  # Ctrl-C, as the shell reports SIGINT
 
 
@@ -98,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         return code
     except TheodoliteError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt as exc:  # its text, where given, says what state it left behind
+        print(f"interrupted: {exc}" if str(exc) else "interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. `theodolite ... | head`: the reader left, which is no error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

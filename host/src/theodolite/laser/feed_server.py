@@ -2,14 +2,19 @@
 
 FixServer runs its own selector thread. publish() only appends the line to each client's
 bounded queue and wakes the thread, so a client that does not read loses its oldest lines
-(counted), never the reader's time. Clients are line-oriented: connect, read lines.
+(counted), never the reader's time. Clients are line-oriented: connect, read lines; what a
+client sends is read and thrown away. When the process runs out of file descriptors, accept
+fails: the server stops listening for ACCEPT_BACKOFF_S (counting the refusal) and carries on
+serving the clients it has; the thread never dies of it.
 """
 
 from __future__ import annotations
 
+import errno
 import selectors
 import socket
 import threading
+import time
 from collections import deque
 
 from theodolite.errors import TheodoliteError
@@ -18,6 +23,10 @@ CLIENT_BACKLOG_LINES = 256  # per TCP client; older lines are dropped for a slow
 LOOPBACK = "127.0.0.1"  # a bare --serve PORT binds here only
 SELECT_TIMEOUT_S = 0.5  # how often the server thread looks at its stop flag when idle
 CLOSE_JOIN_S = 2.0  # how long close() waits for the server thread
+ACCEPT_BACKOFF_S = 1.0  # out of file descriptors: how long before the server accepts again
+CLIENT_RECV_BYTES = 4096  # what a client sent is read in pieces this size and dropped
+# accept() failures that mean "not now" rather than "this listener is broken"
+_ACCEPT_LATER = {errno.EMFILE, errno.ENFILE, errno.ENOBUFS, errno.ENOMEM}
 
 
 class FeedError(TheodoliteError):
@@ -63,6 +72,8 @@ class FixServer:
         self._stop = threading.Event()
         self.dropped_lines = 0
         self.clients_served = 0
+        self.accept_failures = 0  # connections refused for want of file descriptors
+        self._accept_paused_until: float | None = None
         self._thread = threading.Thread(target=self._loop, name="fix-server", daemon=True)
         self._thread.start()
 
@@ -83,8 +94,16 @@ class FixServer:
         with self._lock:
             return len(self._clients)
 
+    def summary(self) -> str:
+        """One line for the end of a session."""
+        return (
+            f"feed: {self.clients_served} clients served, {self.dropped_lines} lines dropped "
+            f"for slow clients, {self.accept_failures} connections refused (no file descriptors)"
+        )
+
     def _loop(self) -> None:
         while not self._stop.is_set():
+            self._resume_accepting()
             with self._lock:
                 for client in self._clients.values():
                     want = selectors.EVENT_READ
@@ -108,12 +127,27 @@ class FixServer:
             sock, _ = self._listener.accept()
         except BlockingIOError:
             return
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        except OSError as exc:
+            if exc.errno in _ACCEPT_LATER:  # the listener stays readable: stop asking for now
+                self.accept_failures += 1
+                self._sel.unregister(self._listener)
+                self._accept_paused_until = time.monotonic() + ACCEPT_BACKOFF_S
+            return  # ECONNABORTED and the like: that client is gone already
+        try:
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        except OSError:  # reset before we got to it
+            sock.close()
+            return
         with self._lock:
             self._clients[sock] = _Client(sock)
             self.clients_served += 1
         self._sel.register(sock, selectors.EVENT_READ)
+
+    def _resume_accepting(self) -> None:
+        if self._accept_paused_until is not None and time.monotonic() >= self._accept_paused_until:
+            self._accept_paused_until = None
+            self._sel.register(self._listener, selectors.EVENT_READ)
 
     def _service(self, sock: socket.socket, events: int) -> None:
         with self._lock:
@@ -121,7 +155,7 @@ class FixServer:
         if client is None:
             return
         try:
-            if events & selectors.EVENT_READ and not sock.recv(4096):
+            if events & selectors.EVENT_READ and not sock.recv(CLIENT_RECV_BYTES):
                 raise ConnectionResetError  # the client hung up
             if events & selectors.EVENT_WRITE:
                 with self._lock:
