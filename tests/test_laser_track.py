@@ -50,15 +50,21 @@ def test_pipeline_turns_frames_into_fixes_and_never_a_corrupted_frame():
     assert "1 CRC errors" in pipeline.summary()
 
 
-def test_degenerate_geometry_is_a_record_with_null_position():
+@pytest.mark.parametrize(
+    "estimator, status", [("pose", "refused: degenerate geometry:"), ("eq53", "degenerate:")]
+)
+def test_degenerate_geometry_is_a_record_with_null_position(estimator, status):
+    from theodolite.laser.pipeline import EstimatorSettings
+
     setup = ideal_setup()
     out = io.StringIO()
-    pipeline = Pipeline(setup, out=out)
+    pipeline = Pipeline(setup, out=out, estimator=EstimatorSettings(estimator))
     for frame in ideal_frames_for_angles(setup, np.deg2rad([[100.0, 100.0, 5.0]])):
         pipeline.feed(0.0, frame)
     (fix,) = [json.loads(line) for line in out.getvalue().splitlines()]
-    assert fix["status"].startswith("degenerate:") and "behind" in fix["status"]
+    assert fix["status"].startswith(status) and "behind" in fix["status"]
     assert fix["position_mm"] is None and fix["std_mm"] is None
+    assert fix["estimator"] == estimator
     assert pipeline.records.failed == 1
 
 

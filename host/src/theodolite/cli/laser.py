@@ -380,6 +380,37 @@ def cmd_setup(args) -> int:
 # -- track, replay ---------------------------------------------------------------------------
 
 
+def _add_estimator_options(p, default: str | None = "pose") -> None:
+    from theodolite.laser.pipeline import ESTIMATORS
+    from theodolite.laser.pose import ORIENTATIONS
+
+    p.add_argument(
+        "--estimator",
+        choices=ESTIMATORS,
+        default=default,
+        help="pose: every photodiode hit in one solve (default); eq53: the thesis's "
+        "pulse-width-weighted angles, triangulated; motion: the pose solver over a sliding "
+        "window with a constant velocity (also reports velocity)"
+        + ("" if default else "; default: the log's own (pose for older logs)"),
+    )
+    p.add_argument(
+        "--orientation",
+        choices=ORIENTATIONS,
+        default="known",
+        help="known: the setup's receiver orientation (default); estimate: solve it too where "
+        "the hits determine it (6-DoF), carried across fixes",
+    )
+
+
+def _estimator(args, name: str | None = None):
+    from theodolite.laser.pipeline import EstimatorSettings
+    from theodolite.laser.pose import PoseSettings
+
+    return EstimatorSettings(
+        name or args.estimator, pose=PoseSettings(orientation=args.orientation)
+    )
+
+
 def _add_view_options(p, plot_help: str, png_help: str) -> None:
     p.add_argument("--plot", action="store_true", help=plot_help)
     p.add_argument("--png", help=png_help)
@@ -432,6 +463,7 @@ def _register_track(subparsers) -> None:
     p.add_argument("--serve", metavar="[HOST:]PORT", help="stream NDJSON fixes over TCP")
     p.add_argument("--fixes", type=int, help="stop after this many fixes")
     p.add_argument("--duration", type=float, metavar="S", help="stop after this many seconds")
+    _add_estimator_options(p)
     p.set_defaults(handler=cmd_track)
 
 
@@ -463,7 +495,9 @@ def _open_pipeline(args, setup, source: str, stack):
     from theodolite.laser.session import Outputs, open_pipeline
 
     outputs = Outputs(serve=args.serve, log=args.log, view=bool(args.plot or args.png))
-    pipeline = open_pipeline(setup, outputs, source, stack, out=sys.stdout)
+    pipeline = open_pipeline(
+        setup, outputs, source, stack, out=sys.stdout, estimator=_estimator(args)
+    )
     if pipeline.server is not None:
         host, number = pipeline.server.address
         print(f"serving fixes on {host}:{number}", file=sys.stderr)
@@ -545,6 +579,7 @@ def _register_replay(subparsers) -> None:
     p.add_argument("log", help="session log written by track --log")
     p.add_argument("--setup", help="setup TOML to use instead of the log's")
     _add_view_options(p, "show the 3D view of the session", "save the 3D view with the path trace")
+    _add_estimator_options(p, default=None)
     p.set_defaults(handler=cmd_replay)
 
 
@@ -557,7 +592,12 @@ def cmd_replay(args) -> int:
     setup = load_setup(args.setup) if args.setup else None
     fixes: queue.Queue | None = queue.Queue() if (args.plot or args.png) else None
     pipeline, logged = replay_log(
-        args.log, setup=setup, out=None if args.quiet else sys.stdout, view_queue=fixes
+        args.log,
+        setup=setup,
+        out=None if args.quiet else sys.stdout,
+        view_queue=fixes,
+        estimator=_estimator(args) if args.estimator else None,
+        orientation=args.orientation,
     )
     print(
         f"replayed: {pipeline.summary()}; the session logged {len(logged)} fixes", file=sys.stderr
@@ -611,6 +651,7 @@ def _register_simulate(subparsers) -> None:
         help="icarus (default, the simulator of record) or verilator (fast)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_estimator_options(p)
     p.set_defaults(handler=cmd_simulate)
 
 
@@ -634,8 +675,10 @@ def cmd_simulate(args) -> int:
         file=sys.stderr,
     )
     r = simulate(req)
-    keys = ("truth", "estimates", "mean_error_mm", "max_error_mm", "revs_per_fix")
+    _estimate(r, req, _estimator(args))
+    keys = ("truth", "estimates", "mean_error_mm", "max_error_mm", "revs_per_fix", "estimator")
     out = {k: r[k] for k in keys}
+    out["eq53_mean_error_mm"] = r["eq53_mean_error_mm"]
     out["frames"] = r["frames"]
     out["crc_errors"] = r["crc_errors"]
     if args.json:
@@ -653,10 +696,36 @@ def cmd_simulate(args) -> int:
         print("capture flags:", sorted({f for fl in r["capture_flags"] for f in fl}))
         return 1
     rpf = r["revs_per_fix"]
-    print(f"mean error {r['mean_error_mm']:.3f} mm, max {r['max_error_mm']:.3f} mm")
+    print(
+        f"mean error {r['mean_error_mm']:.3f} mm, max {r['max_error_mm']:.3f} mm "
+        f"({r['estimator']}; Eq. 5.3 in the same run: {r['eq53_mean_error_mm']:.3f} mm mean)"
+    )
     print(f"revolutions per fix ({args.mode}): " + (f"{rpf:.3f}" if rpf else "n/a (one fix)"))
     print(
         f"frames {r['frames']}, CRC errors {r['crc_errors']}, resyncs {r['stats']['resyncs']}, "
         f"wall {r['wall_s']:.1f} s for {r['revs_simulated']:.1f} simulated revolutions"
     )
     return 0
+
+
+def _estimate(r: dict, req, estimator) -> None:
+    """Replace the bench's Eq. 5.3 estimates with `estimator`'s fixes from the same UART bytes
+    (the scene's setup: a calibrated mount that knows the orientation), errors against the
+    receiver's reference point; the Eq. 5.3 figures stay beside them."""
+    from theodolite.laser.pipeline import fixes_from_chunks
+    from theodolite.laser.scene import Scene
+
+    scene = Scene(req.scene_config())
+    r["eq53_mean_error_mm"] = r["mean_error_mm"]
+    r["estimator"] = estimator.name
+    if estimator.name == "eq53":
+        return
+    chunks = [(t, bytes.fromhex(data)) for t, data in r["rx"]]
+    fixes = [f for f in fixes_from_chunks(scene.setup(), chunks, estimator) if f["position_mm"]]
+    fixes = fixes[-len(r["estimates"]) :] if r["estimates"] else []
+    truth = scene.reference_point_mm()
+    errors = [float(np.linalg.norm(np.asarray(f["position_mm"]) - truth)) for f in fixes]
+    r["truth"] = truth.tolist()
+    r["estimates"] = [f["position_mm"] for f in fixes]
+    r["mean_error_mm"] = float(np.mean(errors)) if errors else None
+    r["max_error_mm"] = float(np.max(errors)) if errors else None

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from theodolite.errors import TheodoliteError
+from theodolite.laser.rotation import from_euler_deg
 from theodolite.laser.setup import LaserMapping, Setup
 
 LASER_NAMES = ("A", "C", "D")
@@ -64,15 +65,6 @@ def make_lasers(baseline_mm: float) -> tuple[Laser, Laser, Laser]:
         Laser("C", np.array([0.0, half, 0.0]), z, -y, x),
         Laser("D", np.zeros(3), y, x, -z),
     )
-
-
-def _rotation(deg) -> np.ndarray:
-    """Rotation matrix from z-y-x Euler angles in degrees (yaw, pitch, roll)."""
-    a, b, c = np.deg2rad(np.asarray(deg, float))
-    rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-    ry = np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
-    rx = np.array([[1, 0, 0], [0, np.cos(c), -np.sin(c)], [0, np.sin(c), np.cos(c)]])
-    return rz @ ry @ rx
 
 
 @dataclass(frozen=True)
@@ -158,7 +150,7 @@ class Scene:
         self._phase0 = rng.random(3)  # motor angles at t = 0, in revolutions
         self._wobble_phase = rng.random(3) * 2 * np.pi
         self._rng = rng
-        rot = _rotation(config.orientation_deg)
+        rot = from_euler_deg(config.orientation_deg)
         local = np.asarray(config.photodiodes_mm, float)
         self.normals = (local / np.linalg.norm(local, axis=1, keepdims=True)) @ rot.T
         self.photodiodes = np.asarray(config.position_mm, float) + config.receiver_scale * (
@@ -231,6 +223,11 @@ class Scene:
                 out.append(Pulse(i, j, float(centre[j]), float(half)))
         return out
 
+    def reference_point_mm(self) -> np.ndarray:
+        """Where the setup's reference point (the photodiodes' centroid) is: the truth a pose
+        fix aims at."""
+        return self.photodiodes.mean(axis=0)
+
     def centroid_angles_rad(self) -> np.ndarray:
         """Geometric angles (A, C, D) of the receiver's centroid: the truth the fix aims at."""
         pos = np.asarray(self.config.position_mm, float)
@@ -264,8 +261,11 @@ class Scene:
             baseline_mm=cfg.baseline_mm,
             counts_per_rev=cfg.counts_per_rev,
             lasers=lasers,
-            photodiodes_mm=tuple(map(tuple, np.asarray(cfg.photodiodes_mm, float).tolist())),
+            photodiodes_mm=tuple(
+                map(tuple, (cfg.receiver_scale * np.asarray(cfg.photodiodes_mm, float)).tolist())
+            ),
             photodiode_side_mm=cfg.photodiode_side_mm,
+            orientation_deg=tuple(float(v) for v in cfg.orientation_deg),  # a calibrated mount
         )
 
     # ------------------------------------------------------------ motors

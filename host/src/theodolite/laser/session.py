@@ -23,7 +23,7 @@ from theodolite.errors import TheodoliteError
 from theodolite.laser.angles import AngleError, tracking_window
 from theodolite.laser.feed_server import serve
 from theodolite.laser.frames import Capture, CommandEncoder
-from theodolite.laser.pipeline import FixQueue, Pipeline, TextSink
+from theodolite.laser.pipeline import EstimatorSettings, FixQueue, Pipeline, TextSink
 from theodolite.laser.reader import PortReader
 from theodolite.laser.session_log import SessionLog
 from theodolite.laser.setup import Setup, dump_setup
@@ -60,15 +60,23 @@ def open_pipeline(
     stack: contextlib.ExitStack,
     *,
     out: TextSink | None = None,
+    estimator: EstimatorSettings | None = None,
 ) -> Pipeline:
     """A Pipeline with `outputs` opened; `stack` closes them (the log is renamed from .partial
     then). `source` names the port in the log header."""
-    pipeline = Pipeline(setup, out=out, view_queue=queue.Queue() if outputs.view else None)
+    pipeline = Pipeline(
+        setup,
+        out=out,
+        view_queue=queue.Queue() if outputs.view else None,
+        estimator=estimator,
+    )
     if outputs.serve:
         pipeline.server = serve(outputs.serve)
         stack.callback(pipeline.server.close)
     if outputs.log:
-        pipeline.log = SessionLog(outputs.log, dump_setup(setup), source)
+        pipeline.log = SessionLog(
+            outputs.log, dump_setup(setup), source, pipeline.records.estimator.name
+        )
         stack.callback(pipeline.log.close)
     return pipeline
 

@@ -16,7 +16,14 @@ from pathlib import Path
 from typing import Any
 
 from theodolite.errors import TheodoliteError
-from theodolite.laser.pipeline import FixQueue, FixRecord, Pipeline, TextSink
+from theodolite.laser.pipeline import (
+    EstimatorSettings,
+    FixQueue,
+    FixRecord,
+    Pipeline,
+    TextSink,
+)
+from theodolite.laser.pose import PoseSettings
 from theodolite.laser.setup import Setup, parse_setup
 
 LOG_FORMAT = "theodolite.laser-log/1"
@@ -35,7 +42,9 @@ class SessionLog:
     which replay reads up to its last whole line.
     """
 
-    def __init__(self, path: Path | str, setup_toml: str, source: str) -> None:
+    def __init__(
+        self, path: Path | str, setup_toml: str, source: str, estimator: str = "pose"
+    ) -> None:
         self.path = Path(path)
         if self.path.exists():
             raise LogError(
@@ -53,6 +62,7 @@ class SessionLog:
             "source": source,
             "started": time.time(),
             "setup": setup_toml,
+            "estimator": estimator,
         }
         self._write(header)
 
@@ -118,13 +128,19 @@ def replay_log(
     setup: Setup | None = None,
     out: TextSink | None = None,
     view_queue: FixQueue | None = None,
+    estimator: EstimatorSettings | None = None,
+    orientation: str = "known",
 ) -> tuple[Pipeline, list[FixRecord]]:
-    """A session log through a fresh Pipeline (the log's own setup unless `setup` is given)
-    -> (the pipeline after the whole log, the fixes the session itself logged)."""
+    """A session log through a fresh Pipeline (the log's own setup and estimator unless
+    `setup` or `estimator` is given; logs from before estimators: pose) -> (the pipeline after
+    the whole log, the fixes the session itself logged)."""
     logged: list[FixRecord] = []
     header, chunks = read_log(path, logged)
     if setup is None:
         setup = parse_setup(header.get("setup", ""), f"{path} (setup kept in the log)")
-    pipeline = Pipeline(setup, out=out, view_queue=view_queue)
+    if estimator is None:
+        name = header.get("estimator", "pose")
+        estimator = EstimatorSettings(name, pose=PoseSettings(orientation=orientation))
+    pipeline = Pipeline(setup, out=out, view_queue=view_queue, estimator=estimator)
     pipeline.feed_all(chunks)
     return pipeline, logged

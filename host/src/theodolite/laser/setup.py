@@ -12,14 +12,18 @@
     [receiver]
     photodiodes_mm = [[..3..], [..3..], [..3..], [..3..]]  # centres, receiver frame
     photodiode_side_mm = 5.0       # square photodiodes
-    tool_offset_mm = [0.0, 0.0, 0.0]  # reported point = receiver centroid + this (laser frame)
+    tool_offset_mm = [0.0, 0.0, 0.0]  # reported point = reference point + this (laser frame)
+    orientation_deg = [0.0, 0.0, 0.0]  # receiver yaw, pitch, roll (z-y-x) in the laser frame
+    reference_mm = [0.0, 0.0, 0.0]  # optional: the point reported, receiver frame (default:
+                                    # the photodiodes' centroid)
 
     [workspace]                    # box drawn by the live view, in the laser frame
     min_mm = [100.0, -1000.0, -1000.0]
     max_mm = [2000.0, 1000.0, 1000.0]
 
 Geometric angle = zero_offset + direction * raw sweep angle (GUIDE section 2). Loading checks
-every value and reports the offending line; saving is atomic.
+every value and reports the offending line; saving is atomic. Files written before the
+orientation and the reference point existed load with their defaults (no rotation, centroid).
 """
 
 from __future__ import annotations
@@ -34,9 +38,17 @@ import numpy as np
 
 from theodolite.errors import TheodoliteError
 from theodolite.fileio import atomic_write_text
+from theodolite.laser.rotation import from_euler_deg
 
 FORMAT = "theodolite.laser-setup/1"
 LASERS = ("A", "C", "D")
+RECEIVER_KEYS = (
+    "photodiodes_mm",
+    "photodiode_side_mm",
+    "tool_offset_mm",
+    "orientation_deg",
+    "reference_mm",
+)
 
 
 class SetupError(TheodoliteError):
@@ -72,6 +84,8 @@ class Setup:
     photodiodes_mm: tuple = tuple(map(tuple, _TETRA.tolist()))
     photodiode_side_mm: float = 5.0
     tool_offset_mm: tuple = (0.0, 0.0, 0.0)
+    orientation_deg: tuple = (0.0, 0.0, 0.0)
+    reference_mm: tuple | None = None  # None: the photodiodes' centroid
     workspace_min_mm: tuple = (100.0, -1000.0, -1000.0)
     workspace_max_mm: tuple = (2000.0, 1000.0, 1000.0)
 
@@ -79,6 +93,18 @@ class Setup:
         """Raw sweep angles (rad) of lasers A, C, D -> geometric (phi_a, phi_c, phi_d)."""
         m = self.lasers
         return m["A"].geometric_rad(raw_a), m["C"].geometric_rad(raw_c), m["D"].geometric_rad(raw_d)
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """R: receiver frame -> laser frame (a photodiode sits at t + R d_j)."""
+        return from_euler_deg(self.orientation_deg)
+
+    @property
+    def reference_point_mm(self) -> np.ndarray:
+        """The receiver-frame point a fix reports (before the tool offset)."""
+        if self.reference_mm is None:
+            return np.mean(np.asarray(self.photodiodes_mm, float), axis=0)
+        return np.asarray(self.reference_mm, float)
 
     def with_changes(self, **changes) -> Setup:
         return replace(self, **changes)
@@ -186,6 +212,14 @@ def _validate(doc: dict, lines: _Lines) -> Setup:
             "4 photodiode centres [x, y, z]"
         )
     diodes = tuple(_vector(d, 3, "receiver.photodiodes_mm", lines) for d in diodes)
+    for key in receiver:
+        if key not in RECEIVER_KEYS:
+            raise SetupError(f"{lines.line('receiver.' + key)}: unknown key receiver.{key!r}")
+    orientation = receiver.get("orientation_deg", [0.0, 0.0, 0.0])
+    orientation = _vector(orientation, 3, "receiver.orientation_deg", lines)
+    reference = receiver.get("reference_mm")
+    if reference is not None:
+        reference = _vector(reference, 3, "receiver.reference_mm", lines)
     ws = _table(doc, "workspace", lines)
     ws_min = _vector(ws.get("min_mm"), 3, "workspace.min_mm", lines)
     ws_max = _vector(ws.get("max_mm"), 3, "workspace.max_mm", lines)
@@ -203,6 +237,8 @@ def _validate(doc: dict, lines: _Lines) -> Setup:
             receiver, "photodiode_side_mm", "receiver.photodiode_side_mm", lines, positive=True
         ),
         tool_offset_mm=_vector(receiver.get("tool_offset_mm"), 3, "receiver.tool_offset_mm", lines),
+        orientation_deg=orientation,
+        reference_mm=reference,
         workspace_min_mm=ws_min,
         workspace_max_mm=ws_max,
     )
@@ -242,7 +278,12 @@ def dump_setup(setup: Setup) -> str:
         "[receiver]",
         f"photodiodes_mm = [{diodes}]",
         f"photodiode_side_mm = {float(setup.photodiode_side_mm)!r}",
-        f"tool_offset_mm = {_list(setup.tool_offset_mm)}  # tool tip minus receiver centroid",
+        f"tool_offset_mm = {_list(setup.tool_offset_mm)}  # tool tip minus reference point",
+        f"orientation_deg = {_list(setup.orientation_deg)}  # yaw, pitch, roll (z-y-x)",
+    ]
+    if setup.reference_mm is not None:
+        out.append(f"reference_mm = {_list(setup.reference_mm)}  # receiver frame")
+    out += [
         "",
         "[workspace]",
         f"min_mm = {_list(setup.workspace_min_mm)}",

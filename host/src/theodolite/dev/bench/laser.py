@@ -22,10 +22,13 @@ IDEAL_HALF_WIDTH_COUNTS = 2.5  # half the photodiode pulse, in encoder counts
 
 
 def ideal_ccpu_frames(setup, points_mm, seq0: int = 0) -> list[bytes]:
-    """ideal_frames_for_angles at the geometric angles of receiver points (mm)."""
+    """ideal_frames_for_angles for a receiver whose reference point is at each of `points_mm`
+    (setup's orientation) and whose photodiode 0 alone is lit: the angles are photodiode 0's."""
     from theodolite.laser.geometry import forward_angles
 
-    phis = np.stack(forward_angles(np.atleast_2d(points_mm), setup.baseline_mm), axis=1)
+    arm = setup.rotation @ (np.asarray(setup.photodiodes_mm[0]) - setup.reference_point_mm)
+    photo = np.atleast_2d(points_mm) + arm
+    phis = np.stack(forward_angles(photo, setup.baseline_mm), axis=1)
     return ideal_frames_for_angles(setup, phis, seq0)
 
 

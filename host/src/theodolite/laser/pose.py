@@ -1,0 +1,355 @@
+"""The pose solver: the receiver's position (and, where the hits determine it, orientation)
+from every (laser, photodiode) hit, by weighted least squares (docs/laser-tools.md).
+
+Hit i says laser m's plane, at its measured geometric angle phi_i, passes through photodiode j:
+
+    p_j = t + v (t_i - t_ref) + R exp([w]x) (d_j - c)
+    r_i = wrap(azimuth_m(p_j) - phi_i),  azimuth_m(p) = atan2((p - o_m).v_m, (p - o_m).u_m)
+
+t is the reference point c (receiver frame; the photodiodes' centroid by default) in the laser
+frame, d_j the photodiode offsets from the setup, R the orientation (the setup's, or carried
+from earlier fixes), w a small rotation solved for in the 6-DoF mode, v a velocity (only the
+motion estimator, laser.motion, solves it). Gauss-Newton with d azimuth / d p = n_m / rho,
+n_m the plane's normal, rho the distance from the laser's axis. The covariance is
+(J^T W J)^-1 with W = 1 / sigma^2 from the setup's angle noise (plus the prior of a carried
+orientation); a hit whose standardised residual r_i / (sigma sqrt(1 - h_ii)) exceeds
+outlier_sigmas is dropped and the solve repeated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from theodolite.errors import TheodoliteError
+from theodolite.laser.frames import LASER_NAMES
+from theodolite.laser.geometry import GeometryError, triangulate
+from theodolite.laser.hits import Hit
+from theodolite.laser.rotation import exp_map, log_map, skew
+from theodolite.laser.scene import make_lasers
+from theodolite.laser.setup import Setup
+
+ORIENTATIONS = ("known", "estimate")
+MAX_ITERATIONS = 30
+STEP_TOLERANCE = 1e-9  # relative to the parameters' scale: converged
+SIGMA_FLOOR_DEG = 1e-4  # a setup with angle_noise_deg = 0 still gets a finite covariance
+
+
+class PoseRefused(TheodoliteError):
+    """The hits do not determine a fix; the message says why."""
+
+    def __init__(self, reason: str, dropped: list[Dropped] | None = None) -> None:
+        super().__init__(reason)
+        self.reason = reason
+        self.dropped = dropped or []
+
+
+@dataclass(frozen=True)
+class PoseSettings:
+    orientation: str = "known"  # known: the setup's R; estimate: 6-DoF where observable
+    outlier_sigmas: float = 5.0  # standardised residual above which a hit is dropped
+    max_std_mm: float = 50.0  # refuse a fix whose predicted std is worse (degenerate geometry)
+    max_orientation_std_deg: float = 3.0  # orientation counts as observable below this
+    min_pose_hits: int = 6  # hits (from all three lasers) before orientation is tried
+    orientation_drift_deg: float = 0.5  # how far a carried orientation may move per fix (1 sigma)
+
+
+@dataclass(frozen=True)
+class Dropped:
+    hit: Hit
+    reason: str  # reflection | partial pulse | residual N.N sigma
+
+    def as_json(self) -> dict:
+        return {"hit": self.hit.name, "reason": self.reason}
+
+
+@dataclass
+class PoseFix:
+    position_mm: np.ndarray  # the reference point, laser frame (tool offset not added)
+    cov_mm2: np.ndarray  # 3 x 3
+    rotation: np.ndarray  # R used or estimated
+    orientation_cov_rad2: np.ndarray | None  # body-frame rotation vector; None: not estimated
+    mode: str  # position | pose | pose, carried orientation
+    hits: list[Hit]
+    residuals_rad: np.ndarray
+    dropped: list[Dropped] = field(default_factory=list)
+    velocity_mm_s: np.ndarray | None = None
+    velocity_cov: np.ndarray | None = None
+
+    @property
+    def std_mm(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.cov_mm2))
+
+    @property
+    def orientation_std_deg(self) -> np.ndarray | None:
+        if self.orientation_cov_rad2 is None:
+            return None
+        return np.rad2deg(np.sqrt(np.diag(self.orientation_cov_rad2)))
+
+
+@dataclass(frozen=True)
+class Prior:
+    """A carried orientation: R with the covariance of its body-frame rotation vector."""
+
+    rotation: np.ndarray
+    cov_rad2: np.ndarray
+
+
+class HitModel:
+    """The measurement model of hits for one setup: laser planes and photodiode offsets."""
+
+    def __init__(self, setup: Setup) -> None:
+        lasers = make_lasers(setup.baseline_mm)
+        self.origin = np.array([las.origin for las in lasers])
+        self.u = np.array([las.u for las in lasers])
+        self.v = np.array([las.v for las in lasers])
+        self.offsets = np.asarray(setup.photodiodes_mm, float) - setup.reference_point_mm
+        self.sigma_rad = float(np.deg2rad(max(setup.angle_noise_deg, SIGMA_FLOOR_DEG)))
+        self.baseline_mm = setup.baseline_mm
+
+    def residuals(self, points: np.ndarray, lasers: np.ndarray, phi: np.ndarray):
+        """Angle residuals (rad) and d azimuth / d point (rad/mm) of points seen by lasers."""
+        rel = points - self.origin[lasers]
+        x = np.einsum("ij,ij->i", rel, self.u[lasers])
+        y = np.einsum("ij,ij->i", rel, self.v[lasers])
+        r = (np.arctan2(y, x) - phi + np.pi) % (2 * np.pi) - np.pi
+        rho2 = x * x + y * y
+        grad = (x[:, None] * self.v[lasers] - y[:, None] * self.u[lasers]) / rho2[:, None]
+        return r, grad
+
+
+@dataclass
+class Solution:
+    t: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray | None
+    residuals: np.ndarray
+    jac_hits: np.ndarray  # unweighted d r / d params, rows = hits
+    info: np.ndarray  # J^T W J (with the prior)
+    converged: bool
+
+
+def solve_hits(
+    model: HitModel,
+    hits: list[Hit],
+    seed: np.ndarray,
+    rotation: np.ndarray,
+    *,
+    orientation: bool = False,
+    velocity: bool = False,
+    t_ref: float = 0.0,
+    seed_velocity: np.ndarray | None = None,
+    prior: Prior | None = None,
+) -> Solution:
+    lasers = np.array([h.laser for h in hits])
+    photos = np.array([h.photo for h in hits])
+    phi = np.array([h.phi_rad for h in hits])
+    dt = np.array([h.t - t_ref for h in hits])
+    e = model.offsets[photos]
+    t = np.asarray(seed, float).copy()
+    vel = np.zeros(3) if seed_velocity is None else np.asarray(seed_velocity, float).copy()
+    rot = np.asarray(rotation, float).copy()
+    w_hit = 1.0 / model.sigma_rad
+    prior_w = None
+    if prior is not None:
+        prior_w = np.linalg.cholesky(np.linalg.inv(prior.cov_rad2)).T  # W^T W = P^-1
+    converged = False
+    for _ in range(MAX_ITERATIONS):
+        arm = e @ rot.T
+        points = t + arm + (vel * dt[:, None] if velocity else 0.0)
+        r, grad = model.residuals(points, lasers, phi)
+        blocks = [grad]
+        if velocity:
+            blocks.append(grad * dt[:, None])
+        if orientation:
+            blocks.append(-np.einsum("ij,ijk->ik", grad, rot @ np.array([skew(x) for x in e])))
+        jac = np.hstack(blocks)
+        a, b = jac * w_hit, -r * w_hit
+        if orientation and prior_w is not None:
+            e0 = log_map(prior.rotation.T @ rot)  # type: ignore[union-attr]
+            rows = np.zeros((3, jac.shape[1]))
+            rows[:, -3:] = prior_w
+            a, b = np.vstack([a, rows]), np.concatenate([b, -prior_w @ e0])
+        step, *_ = np.linalg.lstsq(a, b, rcond=None)
+        t = t + step[:3]
+        k = 3
+        if velocity:
+            vel = vel + step[k : k + 3]
+            k += 3
+        if orientation:
+            rot = rot @ exp_map(step[k : k + 3])
+        if np.linalg.norm(step[:3]) < STEP_TOLERANCE * max(1.0, float(np.linalg.norm(t))):
+            converged = bool(np.all(np.isfinite(t)))
+            break
+    arm = e @ rot.T
+    points = t + arm + (vel * dt[:, None] if velocity else 0.0)
+    r, _ = model.residuals(points, lasers, phi)
+    info = a.T @ a
+    return Solution(t, rot, vel if velocity else None, r, jac, info, converged)
+
+
+def _cov(info: np.ndarray) -> np.ndarray | None:
+    """(J^T W J)^-1, or None when the information matrix is singular."""
+    if not np.all(np.isfinite(info)) or np.linalg.cond(info) > 1e14:
+        return None
+    return np.linalg.inv(info)
+
+
+def screen(hits: list[Hit]) -> tuple[list[Hit], list[Dropped]]:
+    """Hits the CCPU itself marks as suspect: a reflection (more than one pulse on the
+    photodiode in the window) or a partial pulse (edges without timing, a cut width)."""
+    kept, dropped = [], []
+    for h in hits:
+        if h.pulses > 1:
+            dropped.append(Dropped(h, "reflection"))
+        elif h.partial:
+            dropped.append(Dropped(h, "partial pulse"))
+        else:
+            kept.append(h)
+    return kept, dropped
+
+
+def eq53_seed(hits: list[Hit], baseline_mm: float) -> np.ndarray | None:
+    """The Eq. 5.3-like start: each laser's mean hit angle, triangulated (None without a hit
+    from every laser; GeometryError for angles that do not meet in front of the lasers)."""
+    means = []
+    for m in range(3):
+        phis = [h.phi_rad for h in hits if h.laser == m]
+        if not phis:
+            return None
+        ref = phis[0]
+        means.append(ref + float(np.mean([(p - ref + np.pi) % (2 * np.pi) - np.pi for p in phis])))
+    return np.asarray(triangulate(means[0], means[1], means[2], baseline_mm), float)
+
+
+def _lasers_text(hits: list[Hit]) -> str:
+    present = sorted({h.laser for h in hits})
+    return ", ".join(LASER_NAMES[m] for m in present) or "none"
+
+
+class PoseSolver:
+    """Fix by fix: screen, seed (previous fix or Eq. 5.3 point), solve, drop outliers, decide
+    the mode, carry the orientation (estimate mode) to the next fix."""
+
+    def __init__(self, setup: Setup, settings: PoseSettings | None = None) -> None:
+        self.setup = setup
+        self.settings = settings or PoseSettings()
+        if self.settings.orientation not in ORIENTATIONS:
+            raise TheodoliteError(
+                f"orientation must be one of {', '.join(ORIENTATIONS)}, "
+                f"not {self.settings.orientation!r}"
+            )
+        self.model = HitModel(setup)
+        self.previous: np.ndarray | None = None
+        self.prior: Prior | None = None
+
+    def solve(self, hits: list[Hit]) -> PoseFix:
+        kept, dropped = screen(hits)
+        fix = self._robust(kept, dropped)
+        self.previous = fix.position_mm
+        return fix
+
+    def _seed(self, hits: list[Hit], dropped: list[Dropped]) -> np.ndarray:
+        try:
+            seed = eq53_seed(hits, self.setup.baseline_mm)
+        except GeometryError as exc:
+            if self.previous is None:
+                raise PoseRefused(f"refused: degenerate geometry: {exc}", dropped) from None
+            seed = None
+        if seed is None:
+            seed = self.previous
+        if seed is None:
+            raise PoseRefused(
+                f"refused: hits from lasers {_lasers_text(hits)} only and no earlier fix to "
+                "start from",
+                dropped,
+            )
+        return seed
+
+    def _robust(self, hits: list[Hit], dropped: list[Dropped]) -> PoseFix:
+        s = self.settings
+        rotation = self.prior.rotation if self.prior is not None else self.setup.rotation
+        while True:
+            if len(hits) < 3:
+                raise PoseRefused(
+                    f"refused: {len(hits)} usable hit(s) (3 needed for a position)", dropped
+                )
+            seed = self._seed(hits, dropped)
+            sol = self._fit(hits, seed, rotation)
+            cov = _cov(sol.info)
+            if cov is None or not sol.converged:
+                raise PoseRefused(
+                    f"refused: degenerate geometry, hits from lasers {_lasers_text(hits)} do not "
+                    "determine the position",
+                    dropped,
+                )
+            worst, score = _worst(sol, cov, self.model.sigma_rad)
+            if score > s.outlier_sigmas and len(hits) > 3:
+                dropped = [*dropped, Dropped(hits[worst], f"residual {score:.1f} sigma")]
+                hits = hits[:worst] + hits[worst + 1 :]
+                continue
+            break
+        std = float(np.sqrt(np.max(np.linalg.eigvalsh(cov[:3, :3]))))
+        if std > s.max_std_mm:
+            raise PoseRefused(
+                f"refused: degenerate geometry, hits from lasers {_lasers_text(hits)} give a "
+                f"predicted std of {std:.1f} mm (> {s.max_std_mm:g} mm)",
+                dropped,
+            )
+        fix = PoseFix(sol.t, cov[:3, :3], rotation, None, "position", hits, sol.residuals, dropped)
+        if sol.velocity is not None:
+            fix.velocity_mm_s = sol.velocity
+            fix.velocity_cov = cov[3:6, 3:6]
+        elif s.orientation == "estimate":
+            fix = self._with_orientation(fix)
+        return fix
+
+    def _fit(self, hits: list[Hit], seed: np.ndarray, rotation: np.ndarray) -> Solution:
+        """The position-only solve (laser.motion overrides it with a moving receiver)."""
+        return solve_hits(self.model, hits, seed, rotation)
+
+    def _with_orientation(self, fix: PoseFix) -> PoseFix:
+        """6-DoF where this fix's hits determine the orientation, else the carried one."""
+        s = self.settings
+        hits = fix.hits
+        lasers = {h.laser for h in hits}
+        own = None
+        if len(hits) >= s.min_pose_hits and len(lasers) == 3:
+            sol = solve_hits(self.model, hits, fix.position_mm, fix.rotation, orientation=True)
+            own = _cov(sol.info) if sol.converged else None
+        observable = own is not None and (
+            np.rad2deg(np.sqrt(np.max(np.linalg.eigvalsh(own[3:, 3:]))))
+            <= s.max_orientation_std_deg
+        )
+        prior = self._drifted_prior()
+        if not observable and prior is None:
+            return fix  # the setup's orientation, as known
+        sol = solve_hits(
+            self.model, hits, fix.position_mm, fix.rotation, orientation=True, prior=prior
+        )
+        cov = _cov(sol.info)
+        if cov is None or not sol.converged:
+            return fix
+        self.prior = Prior(sol.rotation, cov[3:, 3:])
+        mode = "pose" if observable else "pose, carried orientation"
+        return PoseFix(
+            sol.t, cov[:3, :3], sol.rotation, cov[3:, 3:], mode, hits, sol.residuals, fix.dropped
+        )
+
+    def _drifted_prior(self) -> Prior | None:
+        if self.prior is None:
+            return None
+        q = np.deg2rad(self.settings.orientation_drift_deg) ** 2
+        return Prior(self.prior.rotation, self.prior.cov_rad2 + q * np.eye(3))
+
+
+def _worst(sol: Solution, cov: np.ndarray, sigma: float) -> tuple[int, float]:
+    """The hit with the largest standardised residual r / (sigma sqrt(1 - h_ii))."""
+    jac = sol.jac_hits
+    lever = np.einsum("ij,jk,ik->i", jac, cov, jac) / sigma**2
+    free = 1.0 - lever
+    spread = sigma * np.sqrt(np.maximum(free, 1e-12))
+    score = np.where(free > 1e-6, np.abs(sol.residuals) / spread, 0.0)  # h_ii = 1: untestable
+    worst = int(np.argmax(score))
+    return worst, float(score[worst])
