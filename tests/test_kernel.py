@@ -256,7 +256,7 @@ def test_cordic_and_atan2_are_the_c(ckernel):
 def test_command_counts_the_bit_exact_vectors(ckernel, capsys):
     assert ckernel.main(["--vectors", "2000"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert "numpy kernel = C kernel bit for bit on 8000 of 8000 vectors" in lines
+    assert "numpy kernel = C kernel bit for bit on 10000 of 10000 vectors" in lines
     assert re.fullmatch(r"max_err_deg=[0-9.]+ rms_err_deg=[0-9.]+", lines[-1])
 
 
@@ -272,3 +272,21 @@ def test_missing_library_says_how_to_build_it(ckernel, tmp_path, monkeypatch):
             ckernel.c_bearing_batch_raw(np.zeros((1, 8), dtype=int), Weights.defaults())
     finally:
         ckernel._library.cache_clear()
+
+
+@pytest.mark.cfw
+def test_range_and_corrected_bearing_match_the_c_on_100000_vectors(ckernel):
+    """bearing_range (range, its status, the corrected angle) bit for bit: scene and uniform
+    vectors, random saturation masks, 20 random correction sets (plausible and extreme)."""
+    result = ckernel.compare_range(100_000, seed=3)
+    assert result == {"vectors": 100_000, "bit_exact": 100_000}
+
+
+@pytest.mark.cfw
+def test_log2_matches_the_c_over_its_whole_input_range(ckernel):
+    from theodolite.bearing import correction
+
+    v = np.arange(1, 1 << 16)
+    np.testing.assert_array_equal(
+        correction.log2_q8(v), [ckernel.c_log2_q8(int(x)) for x in v]
+    )

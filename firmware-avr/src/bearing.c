@@ -202,3 +202,102 @@ void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t satura
     out->status = MONA_BEARING_STATUS_OK;
     out->angle = (int16_t)(uint16_t)(atan2_bam16(y, x) + (uint16_t)c * BEARING_BAM_PER_SENSOR);
 }
+
+/* log2(1 + i / 16) in Q8 and 2^(i / 16) in Q14, i = 0..16. */
+static const uint16_t log2_table[17] PROGMEM = {
+    0, 22, 44, 63, 82, 100, 118, 134, 150, 165, 179, 193, 207, 220, 232, 244, 256,
+};
+static const uint16_t exp2_table[17] PROGMEM = {
+    16384, 17109, 17867, 18658, 19484, 20347, 21247, 22188, 23170,
+    24196, 25268, 26386, 27554, 28774, 30048, 31379, 32768,
+};
+
+uint16_t bearing_log2_q8(uint16_t v)
+{
+    uint8_t n = 15;
+    while (!(v & 0x8000u)) { /* normalise: the mantissa's top bit at bit 15 */
+        v <<= 1;
+        n--;
+    }
+    uint16_t m = v - 0x8000u;
+    uint8_t i = (uint8_t)(m >> 11), f = (uint8_t)(m >> 3);
+    uint16_t t = TABLE_U16(log2_table, i);
+    uint16_t step = TABLE_U16(log2_table, i + 1) - t;
+    return (uint16_t)((uint16_t)n << 8) + t + (uint16_t)((step * f) >> 8);
+}
+
+/* Clamped node index and 0..256 fraction for an axis position p >= 0 (one node = 256). */
+typedef struct {
+    uint8_t i;
+    uint16_t f;
+} node_t;
+
+static inline __attribute__((always_inline)) node_t node_at(int32_t p, uint8_t last)
+{
+    node_t n;
+    if (p <= 0) {
+        n.i = 0;
+        n.f = 0;
+    } else if (p >= (int32_t)last << 8) {
+        n.i = (uint8_t)(last - 1);
+        n.f = 256;
+    } else {
+        n.i = (uint8_t)(p >> 8);
+        n.f = (uint8_t)p;
+    }
+    return n;
+}
+
+void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
+{
+    out->range = 0;
+    out->range_status = MONA_RANGE_STATUS_NONE;
+    if (!(k->flags & CORR_FLAG_RANGE) || out->status != MONA_BEARING_STATUS_OK ||
+        out->centre != 0) {
+        return;
+    }
+    uint16_t total = (uint16_t)(s[0] + s[1] + s[2] + s[6] + s[7]);
+    if (total == 0) {
+        return;
+    }
+    uint16_t ell = bearing_log2_q8(total);
+    /* theta nodes: bam16 x 48 counts them in 1/65536; -30 deg is 4 nodes below 0 */
+    node_t t = node_at((((int32_t)out->angle * 48) >> 8) + (4l << 8), CORR_T_NODES - 1);
+    node_t l = node_at((int32_t)ell - (4 << 8), CORR_L_NODES - 1);
+    int16_t h0 = k->h[l.i];
+    int32_t y = h0 + ((((int32_t)k->h[l.i + 1] - h0) * (int16_t)l.f) >> 8);
+    y += ((int16_t)k->g[t.i] * (int16_t)(256 - t.f) + (int16_t)k->g[t.i + 1] * (int16_t)t.f) >> 2;
+    if (y < 0) {
+        y = 0;
+    }
+    uint8_t n = (uint8_t)(y >> 11);
+    uint16_t fr = (uint16_t)y & 2047u;
+    uint32_t r = 0xFFFFu;
+    if (n < 16) {
+        uint8_t i = (uint8_t)(fr >> 7), f = (uint8_t)((fr & 127u) << 1);
+        uint16_t e = TABLE_U16(exp2_table, i);
+        e += (uint16_t)(((uint32_t)(TABLE_U16(exp2_table, i + 1) - e) * f) >> 8);
+        r = (((uint32_t)e << n) + 8192u) >> 14;
+        if (r > 0xFFFFu) {
+            r = 0xFFFFu;
+        }
+    }
+    out->range = (uint16_t)r;
+    if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
+        out->range_status = MONA_RANGE_STATUS_NEARER;
+    } else if (ell < (4u << 8)) {
+        out->range_status = MONA_RANGE_STATUS_FARTHER;
+    } else {
+        out->range_status = MONA_RANGE_STATUS_OK;
+    }
+    if (k->flags & CORR_FLAG_BEARING) {
+        /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */
+        node_t v = node_at((y - 18362) >> 2, CORR_Y_NODES - 1);
+        const int8_t *c0 = k->c[t.i], *c1 = k->c[t.i + 1];
+        int16_t ft = (int16_t)t.f, gt = (int16_t)(256 - t.f);
+        int32_t a = (int16_t)(c0[v.i] * gt + c1[v.i] * ft);
+        int32_t b = (int16_t)(c0[v.i + 1] * gt + c1[v.i + 1] * ft);
+        int32_t sum = a * (int16_t)(256 - v.f) + b * (int16_t)v.f;
+        out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)((sum + 512) >> 10));
+    }
+}

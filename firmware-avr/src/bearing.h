@@ -45,7 +45,30 @@ typedef struct {
     uint8_t active;    /* sensors (of 8) at or above BEARING_THRESHOLD */
     uint8_t saturated; /* bit i: sensor i saturated (passed through from sampling) */
     uint8_t centre;    /* 0-based sensor at the window centre (0 for the front window) */
+    uint16_t range;    /* 0.1 mm, 0 with range_status NONE */
+    uint8_t range_status; /* mona_range_status_t */
 } bearing_result_t;
+
+/*
+ * Range model and bearing correction (docs/bearing-calibration.md, "Range and corrected
+ * bearing"), front window only:
+ *   l = log2(window sum) Q8; y = H(l) + G(theta) = log2(range / 0.1 mm) Q11; range = 2^y;
+ *   angle = theta + C(theta, y).
+ * H: 9 nodes at l = 4..12; G: 9 nodes at theta = -30..30 deg (7.5 deg apart); C: 9 x 5 nodes
+ * at those theta and range 5..20 cm (2^0.5 apart); linear interpolation, clamped at the ends.
+ */
+#define CORR_L_NODES 9u
+#define CORR_T_NODES 9u
+#define CORR_Y_NODES 5u
+#define CORR_FLAG_RANGE 1u
+#define CORR_FLAG_BEARING 2u
+typedef struct {
+    int16_t h[CORR_L_NODES];              /* log2(range / 0.1 mm), Q11 */
+    int8_t g[CORR_T_NODES];               /* log2 units, Q5 */
+    int8_t c[CORR_T_NODES][CORR_Y_NODES]; /* bearing correction, 64 bam16 steps */
+    uint8_t flags;                        /* CORR_FLAG_* */
+    uint16_t emitter_gain;                /* this robot's own emitter, Q2.14: kept for the host */
+} bearing_correction_t;
 
 /* Default weights: eta = lambda = 1, front window. */
 void bearing_weights_default(bearing_weights_t *w);
@@ -56,6 +79,21 @@ void bearing_model_load(bearing_model_t *m, const bearing_weights_t *w);
 /* One bearing from intensities s[8] (IR1..IR8, counts). */
 void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated,
                      bearing_result_t *out);
+
+/* Correction off (flags 0, tables 0): Eq. 1-3 unchanged, range NONE. */
+void bearing_correction_default(bearing_correction_t *c);
+
+/* Range and corrected bearing for a result of bearing_compute on s[8] (sets out->range,
+ * out->range_status and, with the correction on, out->angle). */
+void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out);
+
+/* bearing_compute + bearing_range for n rows (the host kernel's reference). */
+void bearing_range_batch(const bearing_weights_t *w, const bearing_correction_t *k,
+                         const uint16_t *s, const uint8_t *saturated, uint32_t n, int16_t *angle,
+                         uint8_t *status, uint16_t *range, uint8_t *range_status);
+
+/* log2(v) in Q8 for v >= 1; exposed for the host tests. */
+uint16_t bearing_log2_q8(uint16_t v);
 
 /* A batch of n bearings from s[n][8] (the host kernel's single call per batch). */
 void bearing_compute_batch(const bearing_weights_t *w, const uint16_t *s, uint32_t n,

@@ -2,6 +2,8 @@
  * be built for size (-mcall-prologues) without slowing the kernel. */
 #include "bearing.h"
 
+#include <string.h>
+
 #ifdef __AVR__
 #include <avr/pgmspace.h>
 #define TABLE_U32(t, i) pgm_read_dword(&(t)[i])
@@ -111,5 +113,28 @@ void bearing_compute_batch(const bearing_weights_t *w, const uint16_t *s, uint32
         angle[row] = r.angle;
         status[row] = r.status;
         centre[row] = r.centre;
+    }
+}
+
+void bearing_correction_default(bearing_correction_t *c)
+{
+    memset(c, 0, sizeof *c);
+    c->emitter_gain = BEARING_WEIGHT_ONE;
+}
+
+void bearing_range_batch(const bearing_weights_t *w, const bearing_correction_t *k,
+                         const uint16_t *s, const uint8_t *saturated, uint32_t n, int16_t *angle,
+                         uint8_t *status, uint16_t *range, uint8_t *range_status)
+{
+    bearing_model_t m;
+    bearing_result_t r;
+    bearing_model_load(&m, w);
+    for (uint32_t row = 0; row < n; row++) {
+        bearing_compute(&m, s + row * BEARING_SENSORS, saturated[row], &r);
+        bearing_range(k, s + row * BEARING_SENSORS, &r);
+        angle[row] = r.angle;
+        status[row] = r.status;
+        range[row] = r.range;
+        range_status[row] = r.range_status;
     }
 }

@@ -82,6 +82,7 @@ static void load_model(device_t *dev)
 void handler_init(device_t *dev)
 {
     store_load(dev->ee, &dev->store);
+    corr_store_load(dev->ee, &dev->corr);
     load_model(dev);
 }
 
@@ -101,6 +102,9 @@ static uint8_t info_reply(const device_t *dev, uint8_t seq, uint8_t *reply)
         .emit = dev->emit,
         .samples = SAMPLING_SAMPLES,
         .set_us = SAMPLING_SET_US,
+        .correction_status = dev->corr.status,
+        .correction_seq = dev->corr.seq,
+        .correction_flags = dev->corr.corr.flags,
     };
     return body_reply(MONA_INFO_TO_HOST_TYPE, seq, &body, sizeof body, reply);
 }
@@ -127,6 +131,8 @@ uint8_t handler_bearing_reply(const device_t *dev, uint8_t type, uint8_t seq, ui
         .active = dev->result.active,
         .saturated = dev->result.saturated,
         .centre = dev->result.centre,
+        .range = dev->result.range,
+        .range_status = dev->result.range_status,
     };
     memcpy(body.s, dev->s, sizeof body.s);
     return body_reply(type, seq, &body, sizeof body, reply);
@@ -216,6 +222,46 @@ static uint8_t set_weights(device_t *dev, uint8_t seq, const uint8_t *body, uint
     return body_reply(MONA_SET_WEIGHTS_TO_HOST_TYPE, seq, &out, sizeof out, reply);
 }
 
+static uint8_t set_correction(device_t *dev, uint8_t seq, const uint8_t *body, uint8_t *reply)
+{
+    const uint8_t type = MONA_SET_CORRECTION_TO_DEVICE_TYPE;
+    mona_set_correction_to_device_t req;
+    memcpy(&req, body, sizeof req);
+    if (dev->stream_sets) {
+        return error_reply(type, seq, MONA_ERROR_BUSY, reply);
+    }
+    if (!corr_flags_valid(req.flags) || req.emitter_gain == 0) {
+        return error_reply(type, seq, MONA_ERROR_OUT_OF_RANGE, reply);
+    }
+    bearing_correction_t c;
+    c.flags = req.flags;
+    c.emitter_gain = req.emitter_gain;
+    memcpy(c.h, req.range_h, sizeof c.h);
+    memcpy(c.g, req.gain_g, sizeof c.g);
+    memcpy(c.c, req.bearing_c, sizeof c.c);
+    uint8_t code = corr_store_commit(dev->ee, &dev->corr, &c);
+    if (code) {
+        return error_reply(type, seq, code, reply);
+    }
+    mona_set_correction_to_host_t out = {.correction_status = dev->corr.status,
+                                         .correction_seq = dev->corr.seq};
+    return body_reply(MONA_SET_CORRECTION_TO_HOST_TYPE, seq, &out, sizeof out, reply);
+}
+
+static uint8_t get_correction(const device_t *dev, uint8_t seq, uint8_t *reply)
+{
+    const bearing_correction_t *c = &dev->corr.corr;
+    mona_get_correction_to_host_t out = {
+        .flags = c->flags,
+        .emitter_gain = c->emitter_gain,
+        .correction_status = dev->corr.status,
+    };
+    memcpy(out.range_h, c->h, sizeof out.range_h);
+    memcpy(out.gain_g, c->g, sizeof out.gain_g);
+    memcpy(out.bearing_c, c->c, sizeof out.bearing_c);
+    return body_reply(MONA_GET_CORRECTION_TO_HOST_TYPE, seq, &out, sizeof out, reply);
+}
+
 static uint8_t emit(device_t *dev, uint8_t seq, const uint8_t *body, uint8_t *reply)
 {
     mona_emit_to_device_t req;
@@ -249,6 +295,10 @@ static uint8_t request_len(uint8_t type)
         return MONA_SET_WEIGHTS_TO_DEVICE_LEN;
     case MONA_EMIT_TO_DEVICE_TYPE:
         return MONA_EMIT_TO_DEVICE_LEN;
+    case MONA_SET_CORRECTION_TO_DEVICE_TYPE:
+        return MONA_SET_CORRECTION_TO_DEVICE_LEN;
+    case MONA_GET_CORRECTION_TO_DEVICE_TYPE:
+        return MONA_GET_CORRECTION_TO_DEVICE_LEN;
     default:
         return 0xFFu;
     }
@@ -281,6 +331,10 @@ uint8_t handler_dispatch(device_t *dev, const uint8_t *req, uint8_t len, uint8_t
         return get_weights(dev, seq, reply);
     case MONA_SET_WEIGHTS_TO_DEVICE_TYPE:
         return set_weights(dev, seq, body, reply);
+    case MONA_SET_CORRECTION_TO_DEVICE_TYPE:
+        return set_correction(dev, seq, body, reply);
+    case MONA_GET_CORRECTION_TO_DEVICE_TYPE:
+        return get_correction(dev, seq, reply);
     default:
         return emit(dev, seq, body, reply);
     }

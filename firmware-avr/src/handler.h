@@ -19,6 +19,7 @@
 typedef struct {
     const ee_ops_t *ee;
     store_state_t store;
+    corr_state_t corr;
     bearing_model_t model;
     /* the latest measurement set and its bearing */
     uint16_t s[BEARING_SENSORS];
@@ -30,7 +31,7 @@ typedef struct {
     void (*set_emit)(uint8_t mode);
 } device_t;
 
-/* Boot: weights from EEPROM (or defaults) into the model. */
+/* Boot: weights and correction from EEPROM (or defaults) into the model. */
 void handler_init(device_t *dev);
 
 /* Handle one decoded request payload of len bytes; writes the reply, returns its length. */

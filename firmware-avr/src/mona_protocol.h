@@ -5,9 +5,9 @@
 
 #include <stdint.h>
 
-#define MONA_PROTO_MAJOR 1u
+#define MONA_PROTO_MAJOR 2u
 #define MONA_PROTO_MINOR 0u
-#define MONA_SCHEMA_HASH 0x88D621BAul
+#define MONA_SCHEMA_HASH 0x7AE9E161ul
 #define MONA_MAX_PAYLOAD 80u
 #define MONA_REPLY_FLAG 0x80u
 
@@ -42,6 +42,13 @@ typedef enum {
     MONA_EMIT_ON = 1,
     MONA_EMIT_MODULATED = 2,
 } mona_emit_t;
+
+typedef enum {
+    MONA_RANGE_STATUS_OK = 0,
+    MONA_RANGE_STATUS_NEARER = 1,
+    MONA_RANGE_STATUS_FARTHER = 2,
+    MONA_RANGE_STATUS_NONE = 3,
+} mona_range_status_t;
 
 typedef enum {
     MONA_BEARING_STATUS_OK = 0,
@@ -79,7 +86,7 @@ _Static_assert(sizeof(mona_ping_to_host_t) == MONA_PING_TO_HOST_LEN, "mona_ping_
 #define MONA_INFO_TO_DEVICE_TYPE 0x02u
 #define MONA_INFO_TO_DEVICE_LEN 0u
 #define MONA_INFO_TO_HOST_TYPE 0x82u
-#define MONA_INFO_TO_HOST_LEN 19u
+#define MONA_INFO_TO_HOST_LEN 23u
 typedef struct __attribute__((packed)) {
     uint8_t fw_major;
     uint8_t fw_minor;
@@ -94,6 +101,9 @@ typedef struct __attribute__((packed)) {
     uint8_t emit; /* enum mona_emit */
     uint8_t samples;
     uint16_t set_us;
+    uint8_t correction_status; /* enum mona_weight_status */
+    uint16_t correction_seq;
+    uint8_t correction_flags;
 } mona_info_to_host_t;
 _Static_assert(sizeof(mona_info_to_host_t) == MONA_INFO_TO_HOST_LEN, "mona_info_to_host_t layout");
 
@@ -114,12 +124,12 @@ typedef struct __attribute__((packed)) {
 } mona_read_raw_to_host_t;
 _Static_assert(sizeof(mona_read_raw_to_host_t) == MONA_READ_RAW_TO_HOST_LEN, "mona_read_raw_to_host_t layout");
 
-/* GET_BEARING: The bearing of the latest measurement set and the intensities it came from. */
+/* GET_BEARING: The bearing (corrected when the correction is on) and range of the latest set, and its intensities. */
 #define MONA_GET_BEARING_ID 0x04u
 #define MONA_GET_BEARING_TO_DEVICE_TYPE 0x04u
 #define MONA_GET_BEARING_TO_DEVICE_LEN 0u
 #define MONA_GET_BEARING_TO_HOST_TYPE 0x84u
-#define MONA_GET_BEARING_TO_HOST_LEN 24u
+#define MONA_GET_BEARING_TO_HOST_LEN 27u
 typedef struct __attribute__((packed)) {
     uint8_t status; /* enum mona_bearing_status */
     int16_t angle;
@@ -127,6 +137,8 @@ typedef struct __attribute__((packed)) {
     uint8_t active;
     uint8_t saturated;
     uint8_t centre;
+    uint16_t range;
+    uint8_t range_status; /* enum mona_range_status */
     uint16_t s[8];
 } mona_get_bearing_to_host_t;
 _Static_assert(sizeof(mona_get_bearing_to_host_t) == MONA_GET_BEARING_TO_HOST_LEN, "mona_get_bearing_to_host_t layout");
@@ -149,7 +161,7 @@ _Static_assert(sizeof(mona_stream_to_host_t) == MONA_STREAM_TO_HOST_LEN, "mona_s
 /* BEARING: A streamed bearing (unsolicited; seq counts frames); same fields as GET_BEARING. */
 #define MONA_BEARING_ID 0x06u
 #define MONA_BEARING_TO_HOST_TYPE 0x86u
-#define MONA_BEARING_TO_HOST_LEN 24u
+#define MONA_BEARING_TO_HOST_LEN 27u
 typedef struct __attribute__((packed)) {
     uint8_t status; /* enum mona_bearing_status */
     int16_t angle;
@@ -157,6 +169,8 @@ typedef struct __attribute__((packed)) {
     uint8_t active;
     uint8_t saturated;
     uint8_t centre;
+    uint16_t range;
+    uint8_t range_status; /* enum mona_range_status */
     uint16_t s[8];
 } mona_bearing_to_host_t;
 _Static_assert(sizeof(mona_bearing_to_host_t) == MONA_BEARING_TO_HOST_LEN, "mona_bearing_to_host_t layout");
@@ -210,5 +224,41 @@ typedef struct __attribute__((packed)) {
     uint8_t mode; /* enum mona_emit */
 } mona_emit_to_host_t;
 _Static_assert(sizeof(mona_emit_to_host_t) == MONA_EMIT_TO_HOST_LEN, "mona_emit_to_host_t layout");
+
+/* SET_CORRECTION: Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0): commit to the inactive slot, use. */
+#define MONA_SET_CORRECTION_ID 0x0Au
+#define MONA_SET_CORRECTION_TO_DEVICE_TYPE 0x0Au
+#define MONA_SET_CORRECTION_TO_DEVICE_LEN 75u
+typedef struct __attribute__((packed)) {
+    uint8_t flags;
+    uint16_t emitter_gain;
+    int16_t range_h[9];
+    int8_t gain_g[9];
+    int8_t bearing_c[45];
+} mona_set_correction_to_device_t;
+_Static_assert(sizeof(mona_set_correction_to_device_t) == MONA_SET_CORRECTION_TO_DEVICE_LEN, "mona_set_correction_to_device_t layout");
+#define MONA_SET_CORRECTION_TO_HOST_TYPE 0x8Au
+#define MONA_SET_CORRECTION_TO_HOST_LEN 3u
+typedef struct __attribute__((packed)) {
+    uint8_t correction_status; /* enum mona_weight_status */
+    uint16_t correction_seq;
+} mona_set_correction_to_host_t;
+_Static_assert(sizeof(mona_set_correction_to_host_t) == MONA_SET_CORRECTION_TO_HOST_LEN, "mona_set_correction_to_host_t layout");
+
+/* GET_CORRECTION: The range model and bearing correction in use, as stored. */
+#define MONA_GET_CORRECTION_ID 0x0Bu
+#define MONA_GET_CORRECTION_TO_DEVICE_TYPE 0x0Bu
+#define MONA_GET_CORRECTION_TO_DEVICE_LEN 0u
+#define MONA_GET_CORRECTION_TO_HOST_TYPE 0x8Bu
+#define MONA_GET_CORRECTION_TO_HOST_LEN 76u
+typedef struct __attribute__((packed)) {
+    uint8_t flags;
+    uint16_t emitter_gain;
+    int16_t range_h[9];
+    int8_t gain_g[9];
+    int8_t bearing_c[45];
+    uint8_t correction_status; /* enum mona_weight_status */
+} mona_get_correction_to_host_t;
+_Static_assert(sizeof(mona_get_correction_to_host_t) == MONA_GET_CORRECTION_TO_HOST_LEN, "mona_get_correction_to_host_t layout");
 
 #endif

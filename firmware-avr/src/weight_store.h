@@ -39,4 +39,29 @@ void store_load(const ee_ops_t *ee, store_state_t *st);
 uint8_t store_commit(const ee_ops_t *ee, store_state_t *st, const bearing_weights_t *w,
                      uint16_t robot_id);
 
+/*
+ * The range model and bearing correction: a second record kind in the same two-slot,
+ * CRC-checked store, beside the weights. An image from before it (erased or other bytes
+ * there) fails the magic check: correction off (defaults), reported by INFO.
+ */
+#define CORR_MAGIC 0x4D43u /* "CM" in EEPROM byte order */
+#define CORR_LAYOUT 1u
+#define CORR_RECORD_BYTES 82u
+#define CORR_SLOT_A 0x080u
+#define CORR_SLOT_B 0x100u
+
+typedef struct {
+    bearing_correction_t corr;
+    uint16_t seq;   /* 0 with defaults */
+    uint8_t status; /* mona_weight_status_t */
+} corr_state_t;
+
+/* flags <= 3 and the bearing correction only with the range model. */
+uint8_t corr_flags_valid(uint8_t flags);
+
+void corr_store_load(const ee_ops_t *ee, corr_state_t *st);
+
+/* As store_commit, for the correction record. */
+uint8_t corr_store_commit(const ee_ops_t *ee, corr_state_t *st, const bearing_correction_t *c);
+
 #endif

@@ -19,6 +19,7 @@ from functools import cache
 
 import numpy as np
 
+from theodolite.bearing import correction as corr_mod
 from theodolite.bearing import kernel
 from theodolite.bearing.weights import SENSORS, WINDOWS, Weights
 from theodolite.dev import checkout
@@ -39,6 +40,16 @@ class _Weights(ctypes.Structure):  # bearing_weights_t
 
 class _Model(ctypes.Structure):  # bearing_model_t
     _fields_ = [("row", (ctypes.c_int16 * kernel.ROW) * SENSORS), ("window", ctypes.c_uint8)]
+
+
+class _Correction(ctypes.Structure):  # bearing_correction_t
+    _fields_ = [
+        ("h", ctypes.c_int16 * corr_mod.L_NODES),
+        ("g", ctypes.c_int8 * corr_mod.THETA_NODES),
+        ("c", ctypes.c_int8 * (corr_mod.THETA_NODES * corr_mod.Y_NODES)),
+        ("flags", ctypes.c_uint8),
+        ("emitter_gain", ctypes.c_uint16),
+    ]
 
 
 @cache
@@ -67,6 +78,20 @@ def _library() -> ctypes.CDLL:
     lib.bearing_cordic.restype = None
     lib.bearing_atan2.argtypes = [ctypes.c_int32, ctypes.c_int32]
     lib.bearing_atan2.restype = ctypes.c_int16
+    lib.bearing_range_batch.argtypes = [
+        ctypes.POINTER(_Weights),
+        ctypes.POINTER(_Correction),
+        ptr(np.uint16, flags="C_CONTIGUOUS"),
+        ptr(np.uint8, flags="C_CONTIGUOUS"),
+        ctypes.c_uint32,
+        ptr(np.int16, flags="C_CONTIGUOUS"),
+        ptr(np.uint8, flags="C_CONTIGUOUS"),
+        ptr(np.uint16, flags="C_CONTIGUOUS"),
+        ptr(np.uint8, flags="C_CONTIGUOUS"),
+    ]
+    lib.bearing_range_batch.restype = None
+    lib.bearing_log2_q8.argtypes = [ctypes.c_uint16]
+    lib.bearing_log2_q8.restype = ctypes.c_uint16
     return lib
 
 
@@ -87,6 +112,73 @@ def c_bearing_batch_raw(intensities, weights: Weights) -> tuple[np.ndarray, np.n
     if n:
         _library().bearing_compute_batch(ctypes.byref(cw), s, n, angle, status, centre)
     return angle, status, centre
+
+
+def c_range_batch(intensities, saturated, weights: Weights, corr: corr_mod.Correction):
+    """angle (bam16, corrected), status, range (0.1 mm) and range status per row, from C."""
+    s = kernel.check_counts(intensities)
+    sat = np.ascontiguousarray(saturated, dtype=np.uint8)
+    n = s.shape[0]
+    cw = _c_weights(*kernel.weight_codes(weights), weights.window)
+    ck = _Correction(
+        (ctypes.c_int16 * corr_mod.L_NODES)(*corr.range_q11),
+        (ctypes.c_int8 * corr_mod.THETA_NODES)(*corr.gain_q5),
+        (ctypes.c_int8 * (corr_mod.THETA_NODES * corr_mod.Y_NODES))(*corr.bearing_steps),
+        corr.flags,
+        corr.gain_code(),
+    )
+    out = (
+        np.zeros(n, dtype=np.int16),
+        np.zeros(n, dtype=np.uint8),
+        np.zeros(n, dtype=np.uint16),
+        np.zeros(n, dtype=np.uint8),
+    )
+    if n:
+        _library().bearing_range_batch(ctypes.byref(cw), ctypes.byref(ck), s, sat, n, *out)
+    return out
+
+
+def c_log2_q8(v: int) -> int:
+    return _library().bearing_log2_q8(v)
+
+
+def random_correction(rng: np.random.Generator) -> corr_mod.Correction:
+    """A correction with random tables: plausible (falling H) or anywhere in the types' range."""
+    wild = rng.random() < 0.3
+    if wild:
+        h = rng.integers(-32768, 32768, corr_mod.L_NODES)
+    else:
+        h = 26000 - np.arange(corr_mod.L_NODES) * 1000 + rng.integers(-400, 400, corr_mod.L_NODES)
+    g = rng.integers(-128 if wild else -40, 128 if wild else 40, corr_mod.THETA_NODES)
+    c = rng.integers(-128 if wild else -30, 128 if wild else 30, corr_mod.THETA_NODES * 5)
+    flags = int(rng.integers(1, 4))
+    return corr_mod.Correction(
+        tuple(int(v) for v in h),
+        tuple(int(v) for v in g),
+        tuple(int(v) for v in c),
+        range_on=True,
+        bearing_on=bool(flags & 2),
+    )
+
+
+def compare_range(n: int, seed: int = 0, sets: int = 20) -> dict:
+    """The numpy range + corrected bearing against the C on n vectors (scene and uniform,
+    random saturation masks) over `sets` random weight and correction sets."""
+    rng = np.random.default_rng([0x52414E47, seed])  # "RANG"
+    same = total = 0
+    for k in range(sets):
+        m = n // sets
+        s, weights = kernel.accuracy_inputs(m, "front", "scene" if k % 2 == 0 else "uniform", seed + k)
+        sat = (rng.random(m) < 0.1) * rng.integers(0, 256, m)
+        corr = random_correction(rng)
+        ref = c_range_batch(s, sat, weights, corr)
+        twin = corr_mod.range_batch(s, sat, weights, corr)
+        rows = np.logical_and.reduce(
+            [a == b for a, b in zip((twin.angle, twin.bearing_status, twin.range_01mm, twin.status), ref, strict=True)]
+        )
+        same += int(rows.sum())
+        total += m
+    return {"vectors": total, "bit_exact": same}
 
 
 def c_model_rows(eta, lam) -> np.ndarray:
@@ -148,6 +240,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['window']:9} {r['domain']:8} {r['vectors']:8d} {r['valid']:8d} "
             f"{r['max_err_deg']:9.5f} {r['rms_err_deg']:9.5f} {r['bit_exact']:9d}"
         )
+    ranged = compare_range(args.vectors, args.seed)
+    rows.append({"domain": "range", **ranged})
+    print(
+        f"range + corrected bearing: numpy = C on {ranged['bit_exact']} of {ranged['vectors']}"
+        " vectors (20 random weight and correction sets, random saturation)"
+    )
     total = sum(r["vectors"] for r in rows)
     exact = sum(r["bit_exact"] for r in rows)
     print(f"numpy kernel = C kernel bit for bit on {exact} of {total} vectors")

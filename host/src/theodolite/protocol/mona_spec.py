@@ -4,7 +4,7 @@ from theodolite.protocol.schema import Field, Layout, Message, Protocol
 
 PROTOCOL = Protocol(
     name='mona',
-    major=1,
+    major=2,
     minor=0,
     max_payload=80,
     reply_flag=0x80,
@@ -13,6 +13,7 @@ PROTOCOL = Protocol(
         'weight_status': {'DEFAULTS': 0, 'SLOT_A': 1, 'SLOT_B': 2},
         'window': {'FRONT': 0, 'ROTATING': 1},
         'emit': {'OFF': 0, 'ON': 1, 'MODULATED': 2},
+        'range_status': {'OK': 0, 'NEARER': 1, 'FARTHER': 2, 'NONE': 3},
         'bearing_status': {'OK': 0, 'NO_NEIGHBOUR': 1},
     },
     messages=(
@@ -64,6 +65,9 @@ PROTOCOL = Protocol(
                     Field('emit', 'u8', 1, 'emit'),
                     Field('samples', 'u8', 1, None),
                     Field('set_us', 'u16', 1, None),
+                    Field('correction_status', 'u8', 1, 'weight_status'),
+                    Field('correction_seq', 'u16', 1, None),
+                    Field('correction_flags', 'u8', 1, None),
                 )
             ),
         ),
@@ -87,7 +91,7 @@ PROTOCOL = Protocol(
         Message(
             'GET_BEARING',
             0x04,
-            'The bearing of the latest measurement set and the intensities it came from.',
+            'The bearing (corrected when the correction is on) and range of the latest set, and its intensities.',
             Layout(()),
             Layout(
                 (
@@ -97,6 +101,8 @@ PROTOCOL = Protocol(
                     Field('active', 'u8', 1, None),
                     Field('saturated', 'u8', 1, None),
                     Field('centre', 'u8', 1, None),
+                    Field('range', 'u16', 1, None),
+                    Field('range_status', 'u8', 1, 'range_status'),
                     Field('s', 'u16', 8, None),
                 )
             ),
@@ -129,6 +135,8 @@ PROTOCOL = Protocol(
                     Field('active', 'u8', 1, None),
                     Field('saturated', 'u8', 1, None),
                     Field('centre', 'u8', 1, None),
+                    Field('range', 'u16', 1, None),
+                    Field('range_status', 'u8', 1, 'range_status'),
                     Field('s', 'u16', 8, None),
                 )
             ),
@@ -183,6 +191,42 @@ PROTOCOL = Protocol(
                 )
             ),
         ),
+        Message(
+            'SET_CORRECTION',
+            0x0A,
+            'Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0): commit to the inactive slot, use.',
+            Layout(
+                (
+                    Field('flags', 'u8', 1, None),
+                    Field('emitter_gain', 'u16', 1, None),
+                    Field('range_h', 'i16', 9, None),
+                    Field('gain_g', 'i8', 9, None),
+                    Field('bearing_c', 'i8', 45, None),
+                )
+            ),
+            Layout(
+                (
+                    Field('correction_status', 'u8', 1, 'weight_status'),
+                    Field('correction_seq', 'u16', 1, None),
+                )
+            ),
+        ),
+        Message(
+            'GET_CORRECTION',
+            0x0B,
+            'The range model and bearing correction in use, as stored.',
+            Layout(()),
+            Layout(
+                (
+                    Field('flags', 'u8', 1, None),
+                    Field('emitter_gain', 'u16', 1, None),
+                    Field('range_h', 'i16', 9, None),
+                    Field('gain_g', 'i8', 9, None),
+                    Field('bearing_c', 'i8', 45, None),
+                    Field('correction_status', 'u8', 1, 'weight_status'),
+                )
+            ),
+        ),
     ),
-    schema_hash=0x88D621BA,
+    schema_hash=0x7AE9E161,
 )
