@@ -1,6 +1,6 @@
 #!/bin/sh
 # make -C firmware-avr bench: cycle-accurate figures from simavr plus the kernel's accuracy.
-# Last line: bearing_cycles=N float_cycles=N naive_cycles=N max_err_deg=E flash_bytes=N
+# Last line: bearing_cycles=N rotating_cycles=N corrected_cycles=N float_cycles=N naive_cycles=N max_err_deg=E flash_bytes=N
 #            ram_bytes=N adc_bound_hz=F achieved_hz=F
 set -eu
 BUILD=${BUILD:-build}
@@ -14,6 +14,7 @@ marks=$(timeout 120 "$BUILD/bench_runner" "$BUILD/bench/kernel_cycles.elf")
 mark() { echo "$marks" | awk -v m="mark=$1" -v k="$2" '$1 == m { for (i = 2; i <= NF; i++) { split($i, kv, "="); if (kv[1] == k) print kv[2] } }'; }
 fixed=$(mark 1 mean_cycles); fixed_max=$(mark 1 max_cycles)
 rot=$(mark 5 mean_cycles); rot_max=$(mark 5 max_cycles)
+corr=$(mark 6 mean_cycles); corr_max=$(mark 6 max_cycles)
 flt=$(mark 2 mean_cycles); flt_max=$(mark 2 max_cycles)
 naive=$(mark 3 mean_cycles); naive_max=$(mark 3 max_cycles)
 
@@ -31,10 +32,12 @@ flash=$(($(sec .text) + $(sec .data)))
 ram=$(($(sec .data) + $(sec .bss)))
 
 awk -v fx="$fixed" -v fxm="$fixed_max" -v ro="$rot" -v rom="$rot_max" -v fl="$flt" \
-    -v flm="$flt_max" -v na="$naive" -v nam="$naive_max" 'BEGIN {
+    -v flm="$flt_max" -v na="$naive" -v nam="$naive_max" -v co="$corr" -v com="$corr_max" 'BEGIN {
     printf "%-34s %10s %10s %9s %9s\n", "bearing from 8 intensities", "mean_cyc", "max_cyc", "mean_us", "vs_naive"
     printf "%-34s %10.1f %10d %9.2f %8.1fx\n", "fixed point, front window", fx, fxm, fx / 16, na / fx
     printf "%-34s %10.1f %10d %9.2f %8.1fx\n", "fixed point, rotating window", ro, rom, ro / 16, na / ro
+    printf "%-34s %10.1f %10d %9.2f %8.1fx\n", "front + range + correction", co, com, co / 16, na / co
+    printf "%-34s %10.1f\n", "  of which range + correction", co - fx
     printf "%-34s %10.1f %10d %9.2f %8.1fx\n", "float, precomputed trig + atan2f", fl, flm, fl / 16, na / fl
     printf "%-34s %10.1f %10d %9.2f %8.1fx\n", "float, sinf/cosf per bearing", na, nam, na / 16, 1
 }'
@@ -44,7 +47,7 @@ echo "$acc" | sed '$d'
 echo
 echo "sampling: $rate"
 echo "ADC-bound rate: $F_CPU Hz / $ADC_PRESCALER / $ADC_CLOCKS clocks / $SETS_CONVERSIONS conversions per set = $bound Hz"
-echo "firmware: flash $flash bytes of 8192, static RAM $ram bytes of 1024"
+echo "firmware: flash $flash bytes of 12288, static RAM $ram bytes of 1024"
 echo
-printf "bearing_cycles=%.0f float_cycles=%.0f naive_cycles=%.0f max_err_deg=%s flash_bytes=%d ram_bytes=%d adc_bound_hz=%s achieved_hz=%s\n" \
-    "$fixed" "$flt" "$naive" "$max_err" "$flash" "$ram" "$bound" "$achieved"
+printf "bearing_cycles=%.0f rotating_cycles=%.0f corrected_cycles=%.0f float_cycles=%.0f naive_cycles=%.0f max_err_deg=%s flash_bytes=%d ram_bytes=%d adc_bound_hz=%s achieved_hz=%s\n" \
+    "$fixed" "$rot" "$corr" "$flt" "$naive" "$max_err" "$flash" "$ram" "$bound" "$achieved"

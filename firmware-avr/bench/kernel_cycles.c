@@ -17,6 +17,7 @@
 #define MARK_FLOAT 2u
 #define MARK_NAIVE 3u
 #define MARK_EMPTY 4u /* two back-to-back marks: the runner subtracts this overhead */
+#define MARK_CORRECTED 6u /* front window, then range and bearing correction */
 
 static const float psi_deg[BEARING_SENSORS] = {0, 45, 90, 135, 180, -135, -90, -45};
 static const uint8_t front[5] = {0, 1, 2, 6, 7};
@@ -59,8 +60,25 @@ static uint16_t lcg_next(void)
     return (uint16_t)(lcg_state >> 16);
 }
 
+/* A correction of the shape the host fits (falling range table, full correction on). */
+static void fill_correction(bearing_correction_t *k)
+{
+    bearing_correction_default(k);
+    for (uint8_t i = 0; i < CORR_L_NODES; i++) {
+        k->h[i] = (int16_t)(26000 - 1000 * i + (int16_t)(lcg_next() & 0x1FFu));
+    }
+    for (uint8_t i = 0; i < CORR_T_NODES; i++) {
+        k->g[i] = (int8_t)((int16_t)(lcg_next() & 0x3Fu) - 32);
+        for (uint8_t j = 0; j < CORR_Y_NODES; j++) {
+            k->c[i][j] = (int8_t)((int16_t)(lcg_next() & 0x3Fu) - 32);
+        }
+    }
+    k->flags = CORR_FLAG_RANGE | CORR_FLAG_BEARING;
+}
+
 int main(void)
 {
+    bearing_correction_t k;
     bearing_weights_t w;
     bearing_model_t m;
     bearing_result_t r;
@@ -72,6 +90,7 @@ int main(void)
         lambda_f[i] = (float)w.lambda[i] / BEARING_WEIGHT_ONE;
     }
     w.window = MONA_WINDOW_FRONT;
+    fill_correction(&k);
     bearing_model_load(&m, &w);
     for (uint8_t j = 0; j < 5; j++) {
         uint8_t i = front[j];
@@ -96,6 +115,11 @@ int main(void)
             if (window) {
                 continue;
             }
+            PORTA = MARK_CORRECTED;
+            bearing_compute(&m, s, 0, &r);
+            bearing_range(&k, s, &r);
+            PORTA = MARK_IDLE;
+            sink_i = r.angle;
             PORTA = MARK_FLOAT;
             sink_f = bearing_float(s);
             PORTA = MARK_IDLE;

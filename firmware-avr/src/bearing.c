@@ -215,37 +215,49 @@ static const uint16_t exp2_table[17] PROGMEM = {
 uint16_t bearing_log2_q8(uint16_t v)
 {
     uint8_t n = 15;
-    while (!(v & 0x8000u)) { /* normalise: the mantissa's top bit at bit 15 */
+    if (!(v & 0xFF00u)) { /* normalise: the mantissa's top bit at bit 15, a byte at a time */
+        v <<= 8;
+        n = 7;
+    }
+    while (!(v & 0x8000u)) {
         v <<= 1;
         n--;
     }
     uint16_t m = v - 0x8000u;
     uint8_t i = (uint8_t)(m >> 11), f = (uint8_t)(m >> 3);
     uint16_t t = TABLE_U16(log2_table, i);
-    uint16_t step = TABLE_U16(log2_table, i + 1) - t;
-    return (uint16_t)((uint16_t)n << 8) + t + (uint16_t)((step * f) >> 8);
+    uint8_t step = (uint8_t)(TABLE_U16(log2_table, i + 1) - t);
+    return (uint16_t)((uint16_t)n << 8) + t + (uint16_t)(((uint16_t)step * f) >> 8);
 }
 
-/* Clamped node index and 0..256 fraction for an axis position p >= 0 (one node = 256). */
+/* Clamped node index and 0..256 fraction for an axis position p (one node = 256). */
 typedef struct {
     uint8_t i;
     uint16_t f;
 } node_t;
 
-static inline __attribute__((always_inline)) node_t node_at(int32_t p, uint8_t last)
+static inline __attribute__((always_inline)) node_t node_at(int16_t p, uint8_t last)
 {
     node_t n;
     if (p <= 0) {
         n.i = 0;
         n.f = 0;
-    } else if (p >= (int32_t)last << 8) {
+    } else if (p >= (int16_t)((uint16_t)last << 8)) {
         n.i = (uint8_t)(last - 1);
         n.f = 256;
     } else {
-        n.i = (uint8_t)(p >> 8);
+        n.i = (uint8_t)((uint16_t)p >> 8);
         n.f = (uint8_t)p;
     }
     return n;
+}
+
+/* a * b for a signed and b unsigned 16-bit, exact (the kernel's hardware multiply). */
+static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t b)
+{
+    int32_t acc = 0;
+    mac(&acc, a, b);
+    return acc;
 }
 
 void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
@@ -261,26 +273,33 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
         return;
     }
     uint16_t ell = bearing_log2_q8(total);
-    /* theta nodes: bam16 x 48 counts them in 1/65536; -30 deg is 4 nodes below 0 */
-    node_t t = node_at((((int32_t)out->angle * 48) >> 8) + (4l << 8), CORR_T_NODES - 1);
-    node_t l = node_at((int32_t)ell - (4 << 8), CORR_L_NODES - 1);
-    int16_t h0 = k->h[l.i];
-    int32_t y = h0 + ((((int32_t)k->h[l.i + 1] - h0) * (int16_t)l.f) >> 8);
-    y += ((int16_t)k->g[t.i] * (int16_t)(256 - t.f) + (int16_t)k->g[t.i + 1] * (int16_t)t.f) >> 2;
+    /* theta nodes 7.5 deg = 65536 / 48 bam16 apart: node units are bam16 x 48 / 256, i.e.
+     * floor(3 bam16 / 16); -30 deg is 4 nodes below 0 */
+    int32_t a3 = (int32_t)out->angle + ((int32_t)out->angle << 1);
+    node_t t = node_at((int16_t)((a3 >> 4) + (4 << 8)), CORR_T_NODES - 1);
+    node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
+    int16_t h0 = k->h[l.i]; /* 0..32767, so the difference fits int16 */
+    int32_t y = h0 + (mul_su((int16_t)(k->h[l.i + 1] - h0), l.f) >> 8);
+    y += (int16_t)(k->g[t.i] * (int16_t)(256 - t.f) + k->g[t.i + 1] * (int16_t)t.f) >> 2;
     if (y < 0) {
         y = 0;
+    } else if (y > 32767) {
+        y = 32767;
     }
-    uint8_t n = (uint8_t)(y >> 11);
+    /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
+    uint8_t n = (uint8_t)((uint16_t)y >> 11);
     uint16_t fr = (uint16_t)y & 2047u;
-    uint32_t r = 0xFFFFu;
-    if (n < 16) {
-        uint8_t i = (uint8_t)(fr >> 7), f = (uint8_t)((fr & 127u) << 1);
-        uint16_t e = TABLE_U16(exp2_table, i);
-        e += (uint16_t)(((uint32_t)(TABLE_U16(exp2_table, i + 1) - e) * f) >> 8);
-        r = (((uint32_t)e << n) + 8192u) >> 14;
+    uint8_t i = (uint8_t)(fr >> 7), f = (uint8_t)((fr & 127u) << 1);
+    uint16_t e = TABLE_U16(exp2_table, i);
+    e += (uint16_t)(mul_su((int16_t)(TABLE_U16(exp2_table, i + 1) - e), f) >> 8);
+    uint32_t r;
+    if (n >= 14) {
+        r = (uint32_t)e << (n - 14);
         if (r > 0xFFFFu) {
             r = 0xFFFFu;
         }
+    } else {
+        r = (uint16_t)(e + (uint16_t)(1u << (13 - n))) >> (14 - n);
     }
     out->range = (uint16_t)r;
     if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
@@ -292,12 +311,12 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
     }
     if (k->flags & CORR_FLAG_BEARING) {
         /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */
-        node_t v = node_at((y - 18362) >> 2, CORR_Y_NODES - 1);
+        node_t v = node_at((int16_t)(((int16_t)y - 18362) >> 2), CORR_Y_NODES - 1);
         const int8_t *c0 = k->c[t.i], *c1 = k->c[t.i + 1];
         int16_t ft = (int16_t)t.f, gt = (int16_t)(256 - t.f);
-        int32_t a = (int16_t)(c0[v.i] * gt + c1[v.i] * ft);
-        int32_t b = (int16_t)(c0[v.i + 1] * gt + c1[v.i + 1] * ft);
-        int32_t sum = a * (int16_t)(256 - v.f) + b * (int16_t)v.f;
+        int16_t a = (int16_t)(c0[v.i] * gt + c1[v.i] * ft);
+        int16_t b = (int16_t)(c0[v.i + 1] * gt + c1[v.i + 1] * ft);
+        int32_t sum = mul_su(a, (uint16_t)(256 - v.f)) + mul_su(b, v.f);
         out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)((sum + 512) >> 10));
     }
 }

@@ -230,7 +230,11 @@ static uint8_t set_correction(device_t *dev, uint8_t seq, const uint8_t *body, u
     if (dev->stream_sets) {
         return error_reply(type, seq, MONA_ERROR_BUSY, reply);
     }
-    if (!corr_flags_valid(req.flags) || req.emitter_gain == 0) {
+    uint8_t bad = !corr_flags_valid(req.flags) || req.emitter_gain == 0;
+    for (uint8_t i = 0; i < CORR_L_NODES; i++) {
+        bad |= req.range_h[i] < 0; /* log2 of a range of at least 0.1 mm */
+    }
+    if (bad) {
         return error_reply(type, seq, MONA_ERROR_OUT_OF_RANGE, reply);
     }
     bearing_correction_t c;

@@ -7,7 +7,7 @@
 
 #define MONA_PROTO_MAJOR 2u
 #define MONA_PROTO_MINOR 0u
-#define MONA_SCHEMA_HASH 0x7AE9E161ul
+#define MONA_SCHEMA_HASH 0x842879F5ul
 #define MONA_MAX_PAYLOAD 80u
 #define MONA_REPLY_FLAG 0x80u
 
@@ -225,7 +225,7 @@ typedef struct __attribute__((packed)) {
 } mona_emit_to_host_t;
 _Static_assert(sizeof(mona_emit_to_host_t) == MONA_EMIT_TO_HOST_LEN, "mona_emit_to_host_t layout");
 
-/* SET_CORRECTION: Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0): commit to the inactive slot, use. */
+/* SET_CORRECTION: Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0, range_h >= 0): commit to the inactive slot, use. */
 #define MONA_SET_CORRECTION_ID 0x0Au
 #define MONA_SET_CORRECTION_TO_DEVICE_TYPE 0x0Au
 #define MONA_SET_CORRECTION_TO_DEVICE_LEN 75u

@@ -169,6 +169,9 @@ static uint8_t decode_corr(const uint8_t *rec, corr_state_t *st)
     st->corr.emitter_gain = get16(rec + COFF_GAIN);
     for (uint8_t i = 0; i < CORR_L_NODES; i++) {
         st->corr.h[i] = (int16_t)get16(rec + COFF_H + 2 * i);
+        if (st->corr.h[i] < 0) {
+            return 0;
+        }
     }
     memcpy(st->corr.g, rec + COFF_G, sizeof st->corr.g);
     memcpy(st->corr.c, rec + COFF_C, sizeof st->corr.c);

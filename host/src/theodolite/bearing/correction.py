@@ -55,7 +55,7 @@ class Correction:
     """The range model (H, G) and the bearing correction table (C), as the firmware stores
     them, plus this robot's own emitter gain measured in the calibration rig."""
 
-    range_q11: tuple[int, ...] = (0,) * L_NODES  # H: log2(range / 0.1 mm), Q11, at l = 4..12
+    range_q11: tuple[int, ...] = (0,) * L_NODES  # H: log2(range / 0.1 mm), Q11 (0..32767), l = 4..12
     gain_q5: tuple[int, ...] = (0,) * THETA_NODES  # G: log2 units, Q5, at -30..30 deg
     bearing_steps: tuple[int, ...] = (0,) * (THETA_NODES * Y_NODES)  # C: theta-major
     range_on: bool = False
@@ -65,7 +65,7 @@ class Correction:
 
     def __post_init__(self):
         checks = (
-            ("range_q11", self.range_q11, L_NODES, -32768, 32767),
+            ("range_q11", self.range_q11, L_NODES, 0, 32767),
             ("gain_q5", self.gain_q5, THETA_NODES, -128, 127),
             ("bearing_steps", self.bearing_steps, THETA_NODES * Y_NODES, -128, 127),
         )
@@ -139,7 +139,7 @@ def log2_q8(total: np.ndarray) -> np.ndarray:
 
 
 def exp2_range(y: np.ndarray) -> np.ndarray:
-    """2^(y / 2048), rounded, saturating at RANGE_MAX, for y >= 0 (Q11)."""
+    """2^(y / 2048), rounded, saturating at RANGE_MAX, for 0 <= y <= 32767 (Q11)."""
     y = np.asarray(y, dtype=np.int64)
     n, fr = y >> 11, y & 2047
     i, f = fr >> 7, (fr & 127) << 1
@@ -203,7 +203,7 @@ def apply(
     g = np.array(corr.gain_q5, dtype=np.int64)
     it, ft = theta_node(angle)
     y = h[il] + (((h[il + 1] - h[il]) * fl) >> 8) + ((g[it] * (256 - ft) + g[it + 1] * ft) >> 2)
-    y = np.maximum(y, 0)
+    y = np.clip(y, 0, 32767)
     rng = exp2_range(y)
     sat = (np.asarray(saturated, dtype=np.int64) & FRONT_MASK) != 0
     status = np.where(
@@ -303,7 +303,7 @@ def fit(
     pen_h = np.hstack([_diff2(L_NODES) * REG_H, np.zeros((L_NODES - 2, THETA_NODES))])
     pen_g = np.hstack([np.zeros((THETA_NODES - 2, L_NODES)), _diff2(THETA_NODES) * REG_G])
     x = _solve(a, target, [zero_mean / math.sqrt(a.shape[0]), pen_h, pen_g])
-    h = tuple(int(v) for v in np.clip(np.round(x[:L_NODES] * 2048), -32768, 32767))
+    h = tuple(int(v) for v in np.clip(np.round(x[:L_NODES] * 2048), 0, 32767))
     g = tuple(int(v) for v in np.clip(np.round(x[L_NODES:] * 32), -128, 127))
     ranged = Correction(h, g, range_on=True, emitter_gain=emitter_gain)
     y = apply(ranged, raw_angle, ok, s, saturated).y_q11

@@ -146,7 +146,7 @@ def random_correction(rng: np.random.Generator) -> corr_mod.Correction:
     """A correction with random tables: plausible (falling H) or anywhere in the types' range."""
     wild = rng.random() < 0.3
     if wild:
-        h = rng.integers(-32768, 32768, corr_mod.L_NODES)
+        h = rng.integers(0, 32768, corr_mod.L_NODES)
     else:
         h = 26000 - np.arange(corr_mod.L_NODES) * 1000 + rng.integers(-400, 400, corr_mod.L_NODES)
     g = rng.integers(-128 if wild else -40, 128 if wild else 40, corr_mod.THETA_NODES)

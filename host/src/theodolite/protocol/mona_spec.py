@@ -194,7 +194,7 @@ PROTOCOL = Protocol(
         Message(
             'SET_CORRECTION',
             0x0A,
-            'Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0): commit to the inactive slot, use.',
+            'Range model and bearing correction tables (flags <= 3, bit 1 needs bit 0, gain > 0, range_h >= 0): commit to the inactive slot, use.',
             Layout(
                 (
                     Field('flags', 'u8', 1, None),
@@ -228,5 +228,5 @@ PROTOCOL = Protocol(
             ),
         ),
     ),
-    schema_hash=0x7AE9E161,
+    schema_hash=0x842879F5,
 )
