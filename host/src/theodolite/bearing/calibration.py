@@ -18,6 +18,7 @@ import numpy as np
 from theodolite.bearing import dataset as ds_mod
 from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing import ga, model, optimize
+from theodolite.bearing.search_objective import SearchObjective
 from theodolite.bearing.weights import Weights
 from theodolite.errors import TheodoliteError
 
@@ -96,7 +97,7 @@ def fit(
     start = time.perf_counter()
     ga_result = None
     if settings.optimizer == "ga":
-        objective = model.Objective(train.angle_deg, train.intensities, settings.mode)
+        objective = SearchObjective(train.angle_deg, train.intensities, settings.mode)
         k = model.MODES[settings.mode]
         ga_result = ga.run(objective, k, settings.ga_config(), settings.seed, progress)
         params = ga_result.best_params

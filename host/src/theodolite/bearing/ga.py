@@ -3,7 +3,8 @@
 All R independent repetitions evolve at once as one (R, P, L) bit array; one numpy Generator
 drives every random choice in a fixed order, so a seed reproduces the run bit for bit.
 Per generation (docs/bearing-calibration.md):
-  1. evaluate J (Eq. 4) of every chromosome (all repetitions in one batch);
+  1. evaluate J (Eq. 4) of every new chromosome (all repetitions in one batch); a child that
+     no operator changed is its parent and keeps the parent's J, as DEAP's valid fitness;
   2. proportionate roulette-wheel selection of P parents with weight 1/J;
   3. single-point crossover of consecutive parent pairs with probability crossover_rate;
   4. a chromosome is mutated with probability mutation_rate: one random bit of each
@@ -111,12 +112,12 @@ def run(
     rng = np.random.default_rng(seed)
     r, p, length = config.repetitions, config.population, n_params * config.bits
     pop = rng.integers(0, 2, size=(r, p, length), dtype=np.uint8)
+    j = objective(decode(pop, config).reshape(r * p, n_params)).reshape(r, p)
     history = np.empty((r, config.generations + 1))
     best_j = np.full(r, np.inf)
     best_bits = pop[:, 0].copy()
     rows = np.arange(r)
     for gen in range(config.generations + 1):
-        j = objective(decode(pop, config).reshape(r * p, n_params)).reshape(r, p)
         top = np.argmin(j, axis=1)
         history[:, gen] = j[rows, top]
         better = j[rows, top] < best_j
@@ -126,11 +127,19 @@ def run(
             progress(gen, config.generations)
         if gen == config.generations:
             break
-        parents = pop[rows[:, None], roulette(selection_weight(j), rng)]
+        picks = roulette(selection_weight(j), rng)
+        parents = pop[rows[:, None], picks]
         children = mutate(crossover(parents, config.crossover_rate, rng), n_params, config, rng)
+        # A child equal to its parent (no crossover or mutation touched it) has its J.
+        child_j = j[rows[:, None], picks]
         if config.elite:
             children[:, 0] = pop[rows, top]
-        pop = children
+            child_j[:, 0] = j[rows, top]
+            parents[:, 0] = children[:, 0]
+        new = np.any(children != parents, axis=2)
+        if new.any():
+            child_j[new] = objective(decode(children[new], config))
+        pop, j = children, child_j
     rep_params = decode(best_bits, config)
     winner = int(np.argmin(best_j))
     return GAResult(rep_params[winner], float(best_j[winner]), rep_params, best_j, history)

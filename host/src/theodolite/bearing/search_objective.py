@@ -1,0 +1,80 @@
+"""J (Eq. 4) for the GA's search: model.Objective's sums with the fast |atan2| of fastatan.
+
+Same rotated-frame error as model.Objective (t - phi = -atan2(num, den), num and den one
+matrix product of the coefficients with a (10, M) basis), but:
+- |atan2| from multiplies and adds (fastatan), 6e-7 rad at worst, instead of numpy's
+  arctan2, which is scalar libm on machines without AVX-512;
+- blocks of BLOCK_ELEMENTS errors (100 KB per float32 array) so the four arrays of a block
+  stay in L2, and few enough rows that OpenBLAS runs each product on one thread (its
+  threads stall on a busy machine: 5x slower, measured);
+- optionally two threads over the blocks (numpy releases the GIL in ufuncs and BLAS).
+A weight set with a sample whose sums are both zero (0/0) is scored again by the exact
+model.Objective, which counts it as an estimate of 0 deg. Reported figures never come from
+here: calibrate and evaluate score with the kernel or the float64 model.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from theodolite.bearing import fastatan, model
+
+BLOCK_ELEMENTS = 25_600  # errors per block: 64 rows of M = 400
+MAX_BLAS_MNK = 262_144  # OpenBLAS runs sgemm single-threaded up to 4 x 65536 M*N*K
+PSI32 = model.PSI_FRONT_RAD.astype(np.float32)
+
+
+class SearchObjective:
+    """params (N, K) -> J (N,) in deg^2, float32, for selection in the GA."""
+
+    def __init__(self, angles_deg, intensities, mode: str, threads: int = 1):
+        if threads < 1:
+            raise ValueError("threads must be >= 1")
+        self.exact = model.Objective(angles_deg, intensities, mode)
+        self.mode = mode
+        s = np.asarray(intensities, dtype=float)[:, list(model.FRONT)]
+        t = np.radians(np.asarray(angles_deg, dtype=float))[:, None]
+        self.size = s.shape[0]
+        if mode == "eta":  # lambda = 1: sin(psi_i - t) folds into a 5-row basis
+            num, den = s * np.sin(model.PSI_FRONT_RAD - t), s * np.cos(model.PSI_FRONT_RAD - t)
+        else:
+            num = np.concatenate([s * np.cos(t), -s * np.sin(t)], axis=1)
+            den = np.concatenate([s * np.sin(t), s * np.cos(t)], axis=1)
+        self._num = np.ascontiguousarray(num.T, np.float32)
+        self._den = np.ascontiguousarray(den.T, np.float32)
+        rows = min(BLOCK_ELEMENTS, MAX_BLAS_MNK // len(self._num)) // self.size
+        self._rows = max(1, rows)
+        self.threads = threads
+        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def coefficients(self, params: np.ndarray) -> np.ndarray:
+        """(N, 5) eta in eta mode, else (N, 10) [eta sin(lam psi), eta cos(lam psi)]."""
+        p32 = params.astype(np.float32)
+        if self.mode == "eta":
+            return p32
+        eta, angle = p32[:, :5], p32[:, 5:] * PSI32
+        return np.concatenate([eta * np.sin(angle), eta * np.cos(angle)], axis=1, dtype=np.float32)
+
+    def __call__(self, params) -> np.ndarray:
+        params = np.atleast_2d(params)
+        coeff = self.coefficients(params)
+        starts = range(0, len(coeff), self._rows)
+        blocks = [coeff[i : i + self._rows] for i in starts]
+        if self._pool is not None and len(blocks) > 1:
+            sums = list(self._pool.map(self._block, blocks))
+        else:
+            sums = [self._block(block) for block in blocks]
+        j = np.concatenate(sums).astype(np.float64) * (model.RAD2_TO_DEG2 / self.size)
+        dark = ~np.isfinite(j)
+        if dark.any():
+            j[dark] = self.exact(params[dark])
+        return j
+
+    def _block(self, coeff: np.ndarray) -> np.ndarray:
+        shape = (len(coeff), self.size)
+        work = (np.empty(shape, np.float32), np.empty(shape, np.float32))
+        with np.errstate(invalid="ignore"):  # 0/0: NaN, scored again by the exact path
+            theta = fastatan.abs_atan2(coeff @ self._num, coeff @ self._den, work)
+        return np.einsum("ij,ij->i", theta, theta)
