@@ -90,3 +90,21 @@ def test_ga_on_the_bearing_objective_beats_eq_1():
     objective = model.Objective(angles, s, "eta")
     res = ga.run(objective, 5, ga.GAConfig(generations=15, repetitions=3), seed=0)
     assert res.best_j < 0.25 * float(model.fitness_j(angles, s))
+
+
+def test_children_no_operator_changed_keep_their_parents_j_and_are_not_scored_again():
+    config = ga.GAConfig(population=30, generations=20, repetitions=4)
+    f = _quadratic(np.array([0.3, 1.7, 1.0]))
+    scored = []
+
+    def counting(x):
+        scored.append(len(x))
+        return f(x)
+
+    res = ga.run(counting, 3, config, seed=2)
+    # every J the GA kept is the J of the chromosome it kept it for
+    np.testing.assert_array_equal(res.rep_j, f(res.rep_params))
+    np.testing.assert_array_equal(res.history[:, -1], res.rep_j)
+    full = config.repetitions * config.population * (config.generations + 1)
+    # >= 0.4 of the children are copies: no crossover (0.4) or a cut between equal tails
+    assert config.repetitions * config.population < sum(scored) < 0.6 * full

@@ -82,14 +82,16 @@ def roulette(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
 def crossover(parents: np.ndarray, rate: float, rng: np.random.Generator) -> np.ndarray:
     """Single-point crossover of pairs (0, 1), (2, 3), ...: child = father[:c] + mother[c:]."""
     r, p, length = parents.shape
-    father, mother = parents[:, 0::2], parents[:, 1::2]
     do = rng.random((r, p // 2)) < rate
     cut = rng.integers(1, length, size=(r, p // 2))
-    tail = (np.arange(length) >= cut[..., None]) & do[..., None]
-    children = np.empty_like(parents)
-    children[:, 0::2] = np.where(tail, mother, father)
-    children[:, 1::2] = np.where(tail, father, mother)
-    return children
+    cut[~do] = length  # a pair that does not cross swaps an empty tail
+    pairs = parents.reshape(r, p // 2, 2, length)
+    tail = (np.arange(length) >= cut[..., None]).view(np.uint8)
+    swap = (pairs[:, :, 0] ^ pairs[:, :, 1]) & tail  # the tail bits where the parents differ
+    children = pairs.copy()
+    children[:, :, 0] ^= swap
+    children[:, :, 1] ^= swap
+    return children.reshape(parents.shape)
 
 
 def mutate(pop: np.ndarray, n_params: int, config: GAConfig, rng) -> np.ndarray:
@@ -97,8 +99,11 @@ def mutate(pop: np.ndarray, n_params: int, config: GAConfig, rng) -> np.ndarray:
     r, p, _ = pop.shape
     picked = rng.random((r, p)) < config.mutation_rate
     pos = rng.integers(0, config.bits, size=(r, p, n_params))
-    flips = (np.arange(config.bits) == pos[..., None]) & picked[..., None, None]
-    return pop ^ flips.reshape(pop.shape).astype(pop.dtype)
+    rep, ind = np.nonzero(picked)
+    cols = pos[rep, ind] + np.arange(n_params) * config.bits
+    out = pop.copy()
+    out[rep[:, None], ind[:, None], cols] ^= 1
+    return out
 
 
 def run(

@@ -4,9 +4,9 @@ Same rotated-frame error as model.Objective (t - phi = -atan2(num, den), num and
 matrix product of the coefficients with a (10, M) basis), but:
 - |atan2| from multiplies and adds (fastatan), 6e-7 rad at worst, instead of numpy's
   arctan2, which is scalar libm on machines without AVX-512;
-- blocks of BLOCK_ELEMENTS errors (100 KB per float32 array) so the four arrays of a block
-  stay in L2, and few enough rows that OpenBLAS runs each product on one thread (its
-  threads stall on a busy machine: 5x slower, measured);
+- blocks of BLOCK_ELEMENTS errors in four float32 arrays allocated once per thread (fresh
+  arrays of this size come from mmap and page-fault on every block), with few enough rows
+  that OpenBLAS runs each product on one thread (its threads stall on a busy machine);
 - optionally two threads over the blocks (numpy releases the GIL in ufuncs and BLAS).
 A weight set with a sample whose sums are both zero (0/0) is scored again by the exact
 model.Objective, which counts it as an estimate of 0 deg. Reported figures never come from
@@ -15,13 +15,14 @@ here: calibrate and evaluate score with the kernel or the float64 model.
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from theodolite.bearing import fastatan, model
 
-BLOCK_ELEMENTS = 25_600  # errors per block: 64 rows of M = 400
+BLOCK_ELEMENTS = 51_200  # errors per block: 128 rows of M = 400
 MAX_BLAS_MNK = 262_144  # OpenBLAS runs sgemm single-threaded up to 4 x 65536 M*N*K
 PSI32 = model.PSI_FRONT_RAD.astype(np.float32)
 
@@ -48,6 +49,7 @@ class SearchObjective:
         self._rows = max(1, rows)
         self.threads = threads
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        self._local = threading.local()
 
     def coefficients(self, params: np.ndarray) -> np.ndarray:
         """(N, 5) eta in eta mode, else (N, 10) [eta sin(lam psi), eta cos(lam psi)]."""
@@ -73,8 +75,12 @@ class SearchObjective:
         return j
 
     def _block(self, coeff: np.ndarray) -> np.ndarray:
-        shape = (len(coeff), self.size)
-        work = (np.empty(shape, np.float32), np.empty(shape, np.float32))
+        buffers = getattr(self._local, "buffers", None)
+        if buffers is None:  # one set per thread, reused: no allocation, no page faults
+            buffers = self._local.buffers = np.empty((4, self._rows, self.size), np.float32)
+        y, x, *work = buffers[:, : len(coeff)]
+        np.matmul(coeff, self._num, out=y)
+        np.matmul(coeff, self._den, out=x)
         with np.errstate(invalid="ignore"):  # 0/0: NaN, scored again by the exact path
-            theta = fastatan.abs_atan2(coeff @ self._num, coeff @ self._den, work)
+            theta = fastatan.abs_atan2(y, x, (work[0], work[1]))
         return np.einsum("ij,ij->i", theta, theta)
