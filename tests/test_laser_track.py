@@ -211,7 +211,9 @@ def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
         frames = ideal_ccpu_frames(setup, [point])
         os.write(master, b"".join(frames))
         out, err = proc.communicate(timeout=DEADLINE_S)
-        sent += read_until(master, lambda b: b.count(b"\xc0") >= 6, "three SET_WINDOW commands")
+        sent += read_until(
+            master, lambda b: b.count(b"\xc0") >= 8, "three SET_WINDOW and SET_MODE tracking"
+        )
     finally:
         os.close(master)
         os.close(slave)
@@ -223,9 +225,11 @@ def test_tracking_mode_aims_each_lasers_window_at_its_last_pulse(tmp_path):
         for p in FrameDecoder(PROTOCOL.max_payload).feed(sent)
         if isinstance(p, bytes)
     ]
-    assert commands[0].name == "SET_MODE"
-    assert commands[0].fields["mode"] == PROTOCOL.enums["mode"]["TRACKING"]
-    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:]}
+    assert [c.name for c in commands] == ["SET_MODE"] + ["SET_WINDOW"] * 3 + ["SET_MODE"]
+    modes = PROTOCOL.enums["mode"]
+    assert commands[0].fields["mode"] == modes["ACQUISITION"]  # windows are empty after reset
+    assert commands[-1].fields["mode"] == modes["TRACKING"]  # once every laser has a window
+    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:-1]}
     captures = [f for f in CcpuFrameReader().feed(b"".join(frames)) if hasattr(f, "laser")]
     assert windows == {c.laser: tracking_window(c, setup, 2.0) for c in captures}
 
@@ -249,14 +253,15 @@ def test_track_source_arguments_are_checked(args, message):
 @pytest.mark.slow
 def test_track_sim_streams_fixes_from_the_verilog_and_logs_them(tmp_path):
     log = tmp_path / "sim.ndjson"
-    proc = laser_cli("track", "--sim", "--mode", "tracking", "--fixes", "2", "--log", str(log))
+    proc = laser_cli(
+        "track", "--sim", "--lines", "1024", "--mode", "tracking", "--fixes", "3", "--log", str(log)
+    )
     out, err = proc.communicate(timeout=1800)
     assert proc.returncode == 0, err
     fixes = [json.loads(line) for line in out.splitlines()]
-    assert len(fixes) >= 2 and all(f["status"] == "ok" for f in fixes)
-    assert all(abs(f["position_mm"][0] - 1000.0) < 15.0 for f in fixes)  # Eq. 5.3 receiver bias
-    assert fixes[-1]["revs_per_fix"] <= 1.2
-    assert log.exists() and "0 CRC errors" in err
+    assert len(fixes) >= 3 and all(f["status"].startswith("ok") for f in fixes)
+    assert all(abs(f["position_mm"][0] - 1000.0) < 1.0 for f in fixes)
+    assert log.exists() and "0 CRC errors" in err  # revolutions per fix: tests/test_laser_rig.py
 
 
 def test_session_follows_each_lasers_pulses_reports_stats_and_stops_on_time():
@@ -280,7 +285,9 @@ def test_session_follows_each_lasers_pulses_reports_stats_and_stops_on_time():
             out = io.StringIO()
             settings = SessionSettings(mode="tracking", duration_s=1.2, stats_every_s=0.0)
             result = run_session(port, Pipeline(setup, out=out), settings, on_stats=stats.append)
-        sent = read_until(master, lambda b: b.count(b"\xc0") >= 8, "SET_MODE and 3 SET_WINDOW")
+        sent = read_until(
+            master, lambda b: b.count(b"\xc0") >= 10, "SET_MODE, 3 SET_WINDOW, SET_MODE"
+        )
     finally:
         os.close(master)
         os.close(slave)
@@ -293,8 +300,8 @@ def test_session_follows_each_lasers_pulses_reports_stats_and_stops_on_time():
         for p in FrameDecoder(PROTOCOL.max_payload).feed(sent)
         if isinstance(p, bytes)
     ]
-    assert [c.name for c in commands] == ["SET_MODE"] + ["SET_WINDOW"] * 3
-    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:]}
+    assert [c.name for c in commands] == ["SET_MODE"] + ["SET_WINDOW"] * 3 + ["SET_MODE"]
+    windows = {c.fields["laser"]: (c.fields["lo"], c.fields["hi"]) for c in commands[1:-1]}
     captures = [f for f in CcpuFrameReader().feed(b"".join(frames)) if hasattr(f, "laser")]
     assert windows == {c.laser: tracking_window(c, setup, 2.0) for c in captures}
 

@@ -1,9 +1,9 @@
 """`theodolite laser ...`: the rotating-laser positioning tools (docs/laser-tools.md).
 
 Geometry: triangulate, error. The setup file and its calibration: setup, calibrate-geometry.
-Transmitter placement: plan. Live: track (a CCPU's serial port, or --sim) and replay. The
-simulated CCPU: simulate (the Verilog in Icarus or Verilator; --sim and simulate run from the
-source checkout, through theodolite.dev.ccpu_sim).
+Transmitter placement: plan. Live: track (a CCPU's serial port, or --sim: the live virtual
+rig's pty) and replay. The simulated CCPU: simulate (the Verilog in Icarus or Verilator). Both
+run from the source checkout, through theodolite.dev.rig and theodolite.dev.ccpu_sim.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from theodolite.laser.session import MODES, TRACK_BAUD
 
 DEFAULT_SIGMA_DEG = 0.0205  # the thesis's measured angle std (Section 6.3, Fig. 6-7)
 DEFAULT_MC_SAMPLES = 200_000
-SIM_DEFAULT_FIXES = 2  # track --sim without --fixes: enough to show revs_per_fix
 POSITION = "X,Y,Z in millimetres"  # what --position takes
 
 
@@ -426,8 +425,9 @@ def _register_track(subparsers) -> None:
             "NDJSON line per fix (t, seq, position_mm, std_mm, status, revs_per_fix). --plot "
             "opens a live 3D view, --log keeps the raw bytes and fixes for `replay`, --serve "
             "streams the NDJSON to TCP clients (bare PORT binds to 127.0.0.1). Frame "
-            "statistics (CRC errors, resyncs) are printed on stderr at the end. --sim plays a "
-            "recorded run of the simulated CCPU through the same pipeline."
+            "statistics (CRC errors, resyncs) are printed on stderr at the end. --sim starts "
+            "the live virtual rig (the CCPU Verilog under Verilator, its UART on a pty: "
+            "`theodolite sim rig`) and tracks it through that pty, as it would an FPGA board."
         ),
     )
     p.add_argument("--port", help="serial port or pyserial URL of the CCPU")
@@ -435,13 +435,15 @@ def _register_track(subparsers) -> None:
     p.add_argument(
         "--sim",
         action="store_true",
-        help="the simulated CCPU (Verilog in Icarus, about 10 s per fix) instead of --port",
+        help="the live virtual rig (CCPU Verilog under Verilator, about a revolution per wall "
+        "second at full scale) instead of --port",
     )
     p.add_argument(
-        "--simulator",
-        choices=SIMULATORS,
-        default="icarus",
-        help="with --sim: icarus (default) or verilator (about ten times faster)",
+        "--lines",
+        type=int,
+        default=5126,
+        help="with --sim: encoder lines of the simulated transmitter (default 5126; fewer run "
+        "faster)",
     )
     p.add_argument(
         "--position",
@@ -513,16 +515,20 @@ def cmd_track(args) -> int:
         return _track_sim(args)
     if not args.port or not args.setup:
         raise TheodoliteError("track needs --port P --setup S (or --sim for the simulated CCPU)")
+    return _track_port(args, args.port, args.setup)
+
+
+def _track_port(args, port_url: str, setup_path: str) -> int:
     from theodolite.laser.reader import open_port
     from theodolite.laser.session import SessionSettings, run_session
     from theodolite.laser.setup import load_setup
 
-    setup = load_setup(args.setup)
+    setup = load_setup(setup_path)
     settings = SessionSettings(mode=args.mode, max_fixes=args.fixes, duration_s=args.duration)
     view = _view(setup, args)
     with contextlib.ExitStack() as stack:
-        port = stack.enter_context(open_port(args.port, args.baud))
-        pipeline = _open_pipeline(args, setup, args.port, stack)
+        port = stack.enter_context(open_port(port_url, args.baud))
+        pipeline = _open_pipeline(args, setup, port_url, stack)
         result = run_session(port, pipeline, settings, view=view, on_stats=_stderr)
         print(result.summary, file=sys.stderr)
         if result.error:
@@ -532,35 +538,22 @@ def cmd_track(args) -> int:
 
 
 def _track_sim(args) -> int:
-    """--sim: run the CCPU Verilog (theodolite.dev.ccpu_sim), then feed the UART bytes it sent,
-    with their simulated times, through the same pipeline as a live port. The bench's own
-    host loop aimed the tracking windows during the run, so this is a recorded session, not
-    a live one."""
-    from theodolite.dev.ccpu_sim import SimRequest, simulate
-    from theodolite.laser.scene import Scene
+    """--sim: start the live virtual rig (theodolite.dev.rig) with the receiver at --position
+    and run the same session against its pty, with the scene's setup (a perfect calibration):
+    the host's own SET_MODE and SET_WINDOW close the loop through the simulated CCPU."""
+    from theodolite.dev.rig import RigRequest, VirtualRig
 
     if args.port or args.setup:
         raise TheodoliteError("--sim brings its own CCPU and setup: drop --port and --setup")
-    req = SimRequest(
-        position_mm=parse_position(args.position),
-        mode=args.mode,
-        fixes=args.fixes or SIM_DEFAULT_FIXES,
-        noise=args.noise,
-        simulator=args.simulator,
-    )
-    setup = Scene(req.scene_config()).setup()  # what a perfect calibration of the scene gives
-    view = _view(setup, args)
+    req = RigRequest(position_mm=parse_position(args.position), noise=args.noise, lines=args.lines)
     print(
-        f"simulating the CCPU in {args.simulator}: {args.mode}, {req.fixes} fix(es) ...",
+        f"starting the virtual rig ({4 * req.lines} counts/rev, Verilator; a new scale is "
+        "built first, a minute or more) ...",
         file=sys.stderr,
     )
-    result = simulate(req)
-    with contextlib.ExitStack() as stack:
-        pipeline = _open_pipeline(args, setup, "sim", stack)
-        pipeline.feed_all((t, bytes.fromhex(data)) for t, data in result["rx"])
-        print(pipeline.summary(), file=sys.stderr)
-        _finish_view(view, pipeline.view_queue, args, show=True)
-    return 0 if pipeline.fixes else 1
+    with VirtualRig(req) as rig:
+        print(f"virtual rig on {rig.port}", file=sys.stderr)
+        return _track_port(args, str(rig.port), str(rig.setup_path))
 
 
 def _register_replay(subparsers) -> None:

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from theodolite.errors import TheodoliteError
 from theodolite.laser.angles import AngleError, tracking_window
 from theodolite.laser.feed_server import serve
-from theodolite.laser.frames import Capture, CommandEncoder
+from theodolite.laser.frames import LASER_NAMES, Capture, CommandEncoder
 from theodolite.laser.pipeline import EstimatorSettings, FixQueue, Pipeline, TextSink
 from theodolite.laser.reader import PortReader
 from theodolite.laser.session_log import SessionLog
@@ -107,8 +107,13 @@ class SessionResult:
 
 
 class WindowFollower:
-    """Tracking mode: every capture that hit aims its laser's next window at its pulses plus
-    a margin (SET_WINDOW back to the CCPU). Runs on the reader thread, as Pipeline.on_capture."""
+    """Tracking mode in closed loop. The CCPU acquires first (a revolution per laser: its
+    tracking windows are empty after reset); every capture that hit aims its laser's next
+    window at its pulses plus a margin (SET_WINDOW back to the CCPU), and once every laser
+    has a window the CCPU is switched to tracking. A tracking window served without a hit
+    (the receiver moved out, or was blocked) sends the CCPU back to acquisition; one the CCPU
+    could not serve in time (MISSED: another laser's window overlapped it) keeps its window.
+    Runs on the reader thread, as Pipeline.on_capture."""
 
     def __init__(
         self,
@@ -121,15 +126,28 @@ class WindowFollower:
         self.setup = setup
         self.margin_deg = margin_deg
         self.commands = commands or CommandEncoder()
+        self.tracking = False  # the CCPU was told to track
+        self._aimed: set[int] = set()  # lasers with a window since the last acquisition
+
+    def start(self) -> None:
+        self.port.write(self.commands.set_mode("acquisition"))
 
     def __call__(self, capture: Capture) -> None:
         if not capture.hit:
+            if self.tracking and not capture.has("MISSED"):
+                self.tracking = False
+                self._aimed.clear()
+                self.port.write(self.commands.set_mode("acquisition"))
             return
         try:
             lo, hi = tracking_window(capture, self.setup, self.margin_deg)
         except AngleError:
             return
         self.port.write(self.commands.set_window(capture.laser, lo, hi))
+        self._aimed.add(capture.laser)
+        if not self.tracking and len(self._aimed) == len(LASER_NAMES):
+            self.tracking = True
+            self.port.write(self.commands.set_mode("tracking"))
 
 
 def run_session(
@@ -152,10 +170,11 @@ def run_session(
         raise SessionError("a live view needs a pipeline opened with Outputs(view=True)")
     commands = CommandEncoder()
     if settings.mode == "tracking":
-        pipeline.on_capture = WindowFollower(
-            port, pipeline.setup, settings.window_margin_deg, commands
-        )
-    port.write(commands.set_mode(settings.mode))
+        follower = WindowFollower(port, pipeline.setup, settings.window_margin_deg, commands)
+        pipeline.on_capture = follower
+        follower.start()
+    else:
+        port.write(commands.set_mode(settings.mode))
     reader = PortReader(port, pipeline, settings.max_fixes)
     reader.start()
     interrupted = False
