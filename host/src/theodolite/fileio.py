@@ -113,7 +113,7 @@ def check_output_path(output: Path | str | None, *inputs: Path | str | None) -> 
             )
     if out.is_dir():
         raise OutputError(f"cannot write {out}: it is a directory: give a file name")
-    for parent in out.resolve().parents:
+    for parent in out.resolve().parents:  # the nearest that exists must be a writable folder
         if parent.exists():
             if not parent.is_dir():
                 raise OutputError(f"cannot write {out}: {parent} is not a directory")
@@ -124,23 +124,45 @@ def check_output_path(output: Path | str | None, *inputs: Path | str | None) -> 
             break
 
 
+def check_output_dir(folder: Path | str | None) -> None:
+    """Refuse, before any work, an output folder that is a file or cannot be created."""
+    if folder is None:
+        return
+    out = Path(folder)
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out} exists and is not a directory: give a folder for the output")
+    missing = []  # the folders a writer would create, made and removed again as a trial
+    while not out.exists():
+        missing.append(out)
+        out = out.parent
+    try:
+        for made in reversed(missing):
+            made.mkdir()
+    except OSError as exc:
+        raise _cannot_write(Path(folder), exc) from None
+    finally:
+        for made in missing:
+            if made.is_dir():
+                made.rmdir()
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write into {out}: not writable: choose a writable folder")
+
+
 def read_text(path: Path | str, what: str, error: type[TheodoliteError] = InputError) -> str:
     """The text of the `what` file at path, or `error` saying why it cannot be read."""
     path = Path(path)
     try:
         data = path.read_bytes()
     except IsADirectoryError:
-        raise error(f"{path} is a directory: give the {what} file itself") from None
-    except FileNotFoundError:
-        raise error(f"{path}: no such {what} file") from None
+        raise error(f"cannot read {what} file {path}: it is a directory") from None
     except OSError as exc:
         raise error(f"cannot read {what} file {path}: {exc.strerror or exc}") from None
     try:
         return data.decode()
     except UnicodeDecodeError as exc:
         raise error(
-            f"{path} is not a text {what} file (byte 0x{data[exc.start]:02X} at offset "
-            f"{exc.start} is not UTF-8)"
+            f"cannot read {what} file {path}: not text (byte 0x{data[exc.start]:02X} at "
+            f"offset {exc.start} is not UTF-8)"
         ) from None
 
 

@@ -62,10 +62,17 @@ class SerialPort:
         self.url = url
         self.baud = baud
         try:
-            self._serial = serial.serial_for_url(url, baudrate=baud, timeout=timeout)
+            # exclusive: a second program on the same port is refused (flock), not left to
+            # steal half the replies
+            self._serial = serial.serial_for_url(
+                url, baudrate=baud, timeout=timeout, exclusive=True
+            )
         except (*LINK_ERRORS, ValueError) as exc:
             reason = _reason(exc)
-            raise TransportError(f"cannot open {url}: {reason}: check the port name") from None
+            hint = "check the port name"
+            if "exclusively lock" in reason:
+                reason, hint = "another program has it open", "close that program (or its tab)"
+            raise TransportError(f"cannot open {url}: {reason}: {hint}") from None
 
     def read(self) -> bytes:
         """The bytes that arrived (b"" when none did within the timeout)."""
@@ -162,12 +169,12 @@ class SerialTransport:
         if self._decoder.pending:
             raise NoReply(
                 f"partial frame ({self._decoder.pending} bytes) from {self.port} within "
-                f"{timeout} s: is the baud rate {self.baud}?"
+                f"{timeout:.3g} s: is the baud rate {self.baud}?"
             )
         if received_any:
             raise NoReply(f"stream from {self.port} stopped before a whole frame arrived")
         raise NoReply(
-            f"no reply from {self.port} within {timeout} s: is the firmware running at "
+            f"no reply from {self.port} within {timeout:.3g} s: is the firmware running at "
             f"{self.baud} baud?"
         )
 

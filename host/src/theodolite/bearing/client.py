@@ -166,7 +166,7 @@ class MonaClient:
             self._seq = (self._seq + 1) & 0xFF
             self.transport.send(messages.encode(PROTOCOL, name, "to_device", self._seq, **fields))
             try:
-                reply = self._reply_for(self._seq, deadline)
+                reply = self._reply_for(name, self._seq, deadline)
             except (NoReply, CorruptFrame) as exc:
                 last_error = exc
                 continue
@@ -175,19 +175,22 @@ class MonaClient:
             if reply.name != name:
                 raise BadReply(f"{name} was answered with {reply.name}: firmware bug?")
             return reply.fields
-        raise last_error or self._past_deadline(name)
+        raise last_error or self._past_deadline(name, 0)
 
-    def _past_deadline(self, name: str) -> NoReply:
+    def _past_deadline(self, name: str, streamed: int) -> NoReply:
+        note = f", though it streamed {streamed} BEARING frames" if streamed else ""
         return NoReply(
-            f"{name}: no reply from {self.transport.port} within the request deadline of "
-            f"{REQUEST_DEADLINE_S:g} s: is the firmware running at {self.transport.baud} baud?"
+            f"no reply from {self.transport.port} to {name} within the request deadline of "
+            f"{REQUEST_DEADLINE_S:g} s{note}: is the firmware running at "
+            f"{self.transport.baud} baud? (theodolite bearing info --port ...)"
         )
 
-    def _reply_for(self, seq: int, deadline: float) -> messages.Decoded:
+    def _reply_for(self, name: str, seq: int, deadline: float) -> messages.Decoded:
+        streamed = 0
         while True:  # drop stale replies to earlier, retried requests; keep streamed frames
             left = deadline - time.monotonic()
             if left <= 0:
-                raise self._past_deadline(f"request {seq}")
+                raise self._past_deadline(name, streamed)
             try:
                 payload = self.transport.receive(min(REPLY_TIMEOUT_S, left))
                 reply = messages.decode(PROTOCOL, payload, "to_host")
@@ -200,10 +203,15 @@ class MonaClient:
 
     def ping(self) -> PingInfo:
         f = self.request("PING")
+            except NoReply:
+                if time.monotonic() >= deadline:
+                    raise self._past_deadline(name, streamed) from None
+                raise
         return PingInfo(
             f"{f['fw_major']}.{f['fw_minor']}.{f['fw_patch']}",
             f"{f['proto_major']}.{f['proto_minor']}",
             f["schema_hash"],
+                streamed += 1
         )
 
     def handshake(self) -> PingInfo:

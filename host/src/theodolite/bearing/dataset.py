@@ -183,8 +183,10 @@ def simulate_plan(
 ) -> tuple[Dataset, tuple[str, ...]]:
     """`plan` measured on the simulated robot `robot_seed` (docs/ir-scene-model.md), and the
     comment line that records how; the same seeds give the same data."""
-    if heterogeneity < 0:
+    if not (math.isfinite(heterogeneity) and heterogeneity >= 0):
         raise DatasetError("heterogeneity must be >= 0 (0: an ideal board, 1: typical)")
+    if not math.isfinite(ambient_mv):
+        raise DatasetError(f"the ambient IR must be a finite number of mV, got {ambient_mv}")
     if not 1 <= samples <= READ_RAW_SETS_MAX:
         raise DatasetError(f"samples must be 1..{READ_RAW_SETS_MAX} (READ_RAW sets)")
     noise_seed = robot_seed if noise_seed is None else noise_seed

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from theodolite.errors import TheodoliteError
-from theodolite.fileio import atomic_write_text
+from theodolite.fileio import atomic_write_text, load_json
 
 PSI_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0)  # IR1..IR8
 FRONT_SENSORS = (0, 1, 2, 6, 7)  # IR1, IR2, IR3, IR7, IR8: the paper's five sensors
@@ -103,7 +103,7 @@ def from_document(doc, where: str) -> tuple[Weights, dict]:
     for key in ("eta", "lambda"):
         if key not in doc:
             raise WeightsError(f"{where}: key {key!r} is missing")
-    if "psi_deg" in doc and [float(v) for v in doc["psi_deg"]] != list(PSI_DEG):
+    if "psi_deg" in doc and doc["psi_deg"] != list(PSI_DEG):
         raise WeightsError(f"{where}: key 'psi_deg' must be the nominal angles {list(PSI_DEG)}")
     try:
         weights = Weights(
@@ -120,13 +120,4 @@ def from_document(doc, where: str) -> tuple[Weights, dict]:
 
 def load_weights(path) -> tuple[Weights, dict]:
     """Read a weights file; errors name the file and the bad key."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise WeightsError(f"cannot read weights file {path}: {exc.strerror}") from None
-    try:
-        doc = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise WeightsError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
-    return from_document(doc, str(path))
+    return from_document(load_json(path, "weights", WeightsError), str(path))

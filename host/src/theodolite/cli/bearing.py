@@ -30,9 +30,10 @@ from theodolite.bearing.client import EMIT_MODES, MonaClient, rate_to_sets
 from theodolite.bearing.layout import fmt_deg, relayout
 from theodolite.bearing.report import mean_error_table, rms_cell_table
 from theodolite.bearing.weights import FRONT_SENSORS, load_weights, save_weights
-from theodolite.cli import add_command
+from theodolite.cli import add_command, seed
 from theodolite.errors import TheodoliteError
 from theodolite.transport import DEFAULT_BAUD, NoReply, hexdump_trace
+from theodolite.fileio import check_output_dir, check_output_path
 
 DEFAULT_WATCH_HZ = 10.0
 FORMATTER = argparse.ArgumentDefaultsHelpFormatter
@@ -61,7 +62,7 @@ def _register_simulate(subparsers) -> None:
         formatter_class=FORMATTER,
     )
     p.add_argument(
-        "--robot-seed", type=int, required=True, help="which robot (same seed, same robot)"
+        "--robot-seed", type=seed, required=True, help="which robot (same seed, same robot)"
     )
     p.add_argument("--plan", choices=sorted(plans.PLANS), default="paper", help="measurement plan")
     p.add_argument("--heterogeneity", type=float, default=1.0, help="0 = ideal board, 1 = typical")
@@ -72,7 +73,7 @@ def _register_simulate(subparsers) -> None:
         "--ambient-mv", type=float, default=0.0, help="constant ambient IR at every sensor"
     )
     p.add_argument(
-        "--noise-seed", type=int, default=None, help="noise stream (default: the robot seed)"
+        "--noise-seed", type=seed, default=None, help="noise stream (default: the robot seed)"
     )
     p.add_argument("-o", "--output", type=Path, required=True, help="CSV file to write")
     p.set_defaults(handler=cmd_simulate)
@@ -80,6 +81,7 @@ def _register_simulate(subparsers) -> None:
 
 def cmd_simulate(args) -> int:
     plan = plans.get_plan(args.plan)
+    check_output_path(args.output)
     data, comments = ds_mod.simulate_plan(
         args.robot_seed, plan, args.heterogeneity, args.samples, args.ambient_mv, args.noise_seed
     )
@@ -105,7 +107,7 @@ def _register_collect(subparsers) -> None:
     )
     p.add_argument("--port", help="serial port of the robot (e.g. /dev/ttyACM0)")
     p.add_argument("--sim", action="store_true", help="start the virtual board and use it")
-    p.add_argument("--robot-seed", type=int, default=0, help="--sim: which simulated robot")
+    p.add_argument("--robot-seed", type=seed, default=0, help="--sim: which simulated robot")
     p.add_argument("--heterogeneity", type=float, default=1.0, help="--sim: robot spread")
     p.add_argument("--plan", choices=sorted(plans.PLANS), default="paper", help="measurement plan")
     p.add_argument("--sets", type=int, default=8, help="READ_RAW measurement sets per sample")
@@ -126,6 +128,7 @@ def cmd_collect(args) -> int:
     if not 1 <= args.sets <= ds_mod.READ_RAW_SETS_MAX:
         raise TheodoliteError(f"--sets must be 1..{ds_mod.READ_RAW_SETS_MAX} (READ_RAW)")
     plan = plans.get_plan(args.plan)
+    check_output_path(args.output)
     source = f"sim robot_seed={args.robot_seed} heterogeneity={args.heterogeneity:g}"
     comments = (
         f"theodolite bearing collect plan={plan.name} sets={args.sets} "
@@ -188,7 +191,7 @@ def _register_calibrate(subparsers) -> None:
         help="ga: the paper's; lsq: linear start + least squares; de: differential evolution",
     )
     p.add_argument(
-        "--seed", type=int, default=0, help="all randomness (GA, DE, lsq starts, holdout)"
+        "--seed", type=seed, default=0, help="all randomness (GA, DE, lsq starts, holdout)"
     )
     p.add_argument("--repeats", type=int, default=100, help="GA: independent repetitions")
     p.add_argument("--generations", type=int, default=50, help="GA: generations")
@@ -221,8 +224,8 @@ def _before_after(label: str, before, after) -> str:
 
 
 def cmd_calibrate(args) -> int:
-    if args.plots is not None and args.plots.exists() and not args.plots.is_dir():
-        raise TheodoliteError(f"--plots {args.plots} exists and is not a directory")
+    check_output_dir(args.plots)
+    check_output_path(args.output, args.data)
     data = ds_mod.read_csv(args.data)
     settings = FitSettings(
         mode=args.mode,
@@ -413,6 +416,7 @@ def _info(args) -> int:
     print(f"emitters        {info.emit}")
     print(f"sampling        {info.samples} samples per channel, {info.set_us} us per set")
     return 0
+    check_output_path(args.plot, args.weights)
 
 
 def _bearing_line(b) -> str:
@@ -533,6 +537,7 @@ def _register_device(subparsers) -> None:
         "upload",
         help="write a weights file to the board's EEPROM and verify it",
         description="Validate W.json (theodolite.bearing-weights/1), SET_WEIGHTS, read the "
+    check_output_path(args.output)
         "weights back and compare; prints the EEPROM slot and sequence number.",
     )
     _add_port(p)
@@ -555,6 +560,7 @@ def _register_device(subparsers) -> None:
         help="own IR emitters off, on or modulated (to be someone's neighbour)",
         description="Switch the board's own emitters; neighbours see only 'modulated'.",
     )
+    check_output_path(args.output, args.weights)
     _add_port(p)
     p.add_argument("mode", choices=sorted(EMIT_MODES, key=EMIT_MODES.get))
     p.set_defaults(handler=_emit)

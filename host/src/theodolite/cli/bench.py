@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 
 from theodolite.bearing.evaluate import ENGINES
-from theodolite.cli import add_command
+from theodolite.cli import add_command, seed
 from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS
 from theodolite.errors import TheodoliteError
 
@@ -64,7 +64,7 @@ def register(subparsers) -> None:
         default=100,
         help="DEAP repetitions actually run (fewer: its time is scaled to 100 and marked so)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of every optimiser")
+    p.add_argument("--seed", type=seed, default=0, help="seed of every optimiser")
     p.add_argument("--engine", choices=ENGINES, default="auto", help="scoring engine")
     p.set_defaults(handler=_calibration)
 

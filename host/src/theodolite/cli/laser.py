@@ -16,9 +16,10 @@ import sys
 import numpy as np
 
 from theodolite import progress
-from theodolite.cli import add_command
+from theodolite.cli import add_command, seed
 from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS
 from theodolite.errors import TheodoliteError
+from theodolite.fileio import check_output_path
 from theodolite.laser.session import MODES, TRACK_BAUD
 
 DEFAULT_SIGMA_DEG = 0.0205  # the thesis's measured angle std (Section 6.3, Fig. 6-7)
@@ -155,7 +156,7 @@ def _register_error(subparsers) -> None:
         help=f"angle noise std in deg, one value or S_A,S_C,S_D (default {DEFAULT_SIGMA_DEG})",
     )
     p.add_argument("--samples", type=int, default=DEFAULT_MC_SAMPLES, help="Monte-Carlo samples")
-    p.add_argument("--seed", type=int, default=1, help="Monte-Carlo RNG seed")
+    p.add_argument("--seed", type=seed, default=1, help="Monte-Carlo RNG seed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(handler=cmd_error)
 
@@ -234,6 +235,7 @@ def cmd_calibrate_geometry(args) -> int:
     from theodolite.laser.calibration import calibrate, load_points
     from theodolite.laser.setup import load_setup, save_setup
 
+    check_output_path(args.output, args.points, args.setup)
     setup = load_setup(args.setup)
     points = load_points(args.points)
     cal = calibrate(points, setup, fit_baseline=args.fit_baseline)
@@ -298,6 +300,8 @@ def cmd_plan(args) -> int:
     from theodolite.fileio import atomic_write_text
     from theodolite.laser.placement import coverage, load_room, plot_plan, solve
 
+    check_output_path(args.output, args.room)
+    check_output_path(args.png, args.room, args.output)
     room = load_room(args.room)
     cover = coverage(room, progress=progress.bar("line of sight"))
     plan = solve(cover, exact_max=0 if args.greedy else args.exact_max)
@@ -361,12 +365,14 @@ def cmd_setup(args) -> int:
 
     from theodolite.laser.setup import Setup, dump_setup, load_setup, save_setup
 
+    if args.baseline is not None and not args.init:
+        raise TheodoliteError("--baseline goes with --init (edit baseline_mm in the file instead)")
     if args.init:
         if Path(args.file).exists():
             raise TheodoliteError(f"{args.file} exists: choose another name or edit it")
         setup = Setup()
         if args.baseline is not None:
-            if not args.baseline > 0:
+            if not 0 < args.baseline < float("inf"):
                 raise TheodoliteError("--baseline must be a positive length in mm")
             setup = setup.with_changes(baseline_mm=args.baseline)
         save_setup(setup, args.file)
@@ -511,6 +517,8 @@ def _stderr(text: str) -> None:
 
 
 def cmd_track(args) -> int:
+    check_output_path(args.log, args.setup)
+    check_output_path(args.png, args.setup, args.log)
     if args.sim:
         return _track_sim(args)
     if not args.port or not args.setup:
@@ -582,6 +590,7 @@ def cmd_replay(args) -> int:
     from theodolite.laser.session_log import replay_log
     from theodolite.laser.setup import load_setup
 
+    check_output_path(args.png, args.log, args.setup)
     setup = load_setup(args.setup) if args.setup else None
     fixes: queue.Queue | None = queue.Queue() if (args.plot or args.png) else None
     pipeline, logged = replay_log(
@@ -625,7 +634,7 @@ def _register_simulate(subparsers) -> None:
     p.add_argument("--noise", choices=("none", "typical"), default="none")
     p.add_argument("--mode", choices=MODES, default="tracking")
     p.add_argument("--fixes", type=int, default=3, help="fixes to collect in that mode")
-    p.add_argument("--seed", type=int, default=1, help="scene and simulator seed")
+    p.add_argument("--seed", type=seed, default=1, help="scene and simulator seed")
     p.add_argument(
         "--clocks-per-count",
         type=int,

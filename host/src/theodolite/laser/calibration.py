@@ -22,6 +22,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from theodolite.errors import TheodoliteError
+from theodolite.fileio import read_text
 from theodolite.laser.geometry import forward_angles, triangulate
 from theodolite.laser.setup import LASERS, LaserMapping, Setup
 
@@ -46,10 +47,7 @@ class Points:
 
 def load_points(path: Path | str) -> Points:
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise CalibrationError(f"cannot read {path}: {exc.strerror}") from None
+    text = read_text(path, "points", CalibrationError)
     rows = [(n, line) for n, line in enumerate(text.splitlines(), 1)]
     rows = [(n, line) for n, line in rows if line.strip() and not line.lstrip().startswith("#")]
     if not rows:

@@ -20,13 +20,13 @@ method used is reported together with the LP lower bound.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from theodolite.errors import TheodoliteError
+from theodolite.fileio import load_json
 
 FORMAT = "theodolite.laser-room/1"
 EXACT_MAX_CANDIDATES = 400
@@ -86,10 +86,10 @@ def _grid(doc, where: str) -> np.ndarray:
     step = doc.get("step_mm")
     if not isinstance(step, (int, float)) or isinstance(step, bool) or not step > 0:
         raise RoomError(f"{where}.step_mm must be a positive number of mm")
-    axes = [np.arange(lo, hi + 1e-9, step) for lo, hi in zip(box.lo, box.hi, strict=True)]
-    count = int(np.prod([len(a) for a in axes]))
+    count = float(np.prod(np.floor((box.hi - box.lo) / step) + 1))  # before allocating them
     if count > MAX_GRID_POINTS:
-        raise RoomError(f"{where}: step_mm={step} gives {count} points; use a coarser grid")
+        raise RoomError(f"{where}: step_mm={step} gives {count:.3g} points; use a coarser grid")
+    axes = [np.arange(lo, hi + 1e-9, step) for lo, hi in zip(box.lo, box.hi, strict=True)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
@@ -97,7 +97,10 @@ def parse_room(doc: dict) -> Room:
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise RoomError(f'the room file must be a JSON object with "format": "{FORMAT}"')
     room = _box(doc.get("room"), "room")
-    obstacles = tuple(_box(o, f"obstacles[{i}]") for i, o in enumerate(doc.get("obstacles", [])))
+    listed = doc.get("obstacles", [])
+    if not isinstance(listed, list):
+        raise RoomError("obstacles must be a list of boxes, each with min and max")
+    obstacles = tuple(_box(o, f"obstacles[{i}]") for i, o in enumerate(listed))
     rng_mm = doc.get("max_range_mm")
     if not isinstance(rng_mm, (int, float)) or isinstance(rng_mm, bool) or not rng_mm > 0:
         raise RoomError("max_range_mm must be a positive number")
@@ -120,12 +123,7 @@ def parse_room(doc: dict) -> Room:
 
 def load_room(path: Path | str) -> Room:
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except OSError as exc:
-        raise RoomError(f"cannot read {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise RoomError(f"{path}: not JSON: {exc.msg} at line {exc.lineno}") from None
+    doc = load_json(path, "room", RoomError)
     try:
         return parse_room(doc)
     except RoomError as exc:

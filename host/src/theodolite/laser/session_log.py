@@ -51,9 +51,14 @@ class SessionLog:
                 f"{self.path} exists: choose another log name (logs are never overwritten)"
             )
         self.partial = self.path.with_name(self.path.name + ".partial")
+        if self.partial.exists():
+            raise LogError(
+                f"{self.partial} exists: it is the log of an interrupted session (replay it "
+                "with theodolite laser replay); move it away or choose another log name"
+            )
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.partial, "w", buffering=1)
+            self._fh = open(self.partial, "x", buffering=1)
         except OSError as exc:
             raise LogError(f"cannot write log {self.partial}: {exc.strerror}") from None
         self._synced = time.monotonic()
@@ -92,32 +97,46 @@ def read_log(
 
     The logged fixes are appended to `fixes` (if given) as the iterator passes them."""
     path = Path(path)
+    if path.is_dir():
+        raise LogError(f"{path} is a directory: give the session log file itself")
     try:
-        fh = open(path)
+        fh = open(path, errors="strict")
+        first = fh.readline()
     except OSError as exc:
         raise LogError(f"cannot read log {path}: {exc.strerror}") from None
-    first = fh.readline()
+    except UnicodeDecodeError:
+        first = ""
     try:
         header = json.loads(first)
-    except json.JSONDecodeError:
+    except (json.JSONDecodeError, RecursionError):
         header = None
     if not isinstance(header, dict) or header.get("format") != LOG_FORMAT:
         fh.close()
         raise LogError(f"{path} is not a laser session log ({LOG_FORMAT})")
+    if not isinstance(header.get("setup", ""), str):
+        fh.close()
+        raise LogError(f"{path}: the header's setup is not the text of a setup file")
 
     def chunks() -> Iterator[tuple[float, bytes]]:
         with fh:
-            for number, line in enumerate(fh, 2):
-                if not line.endswith("\n"):
-                    return  # the torn last line of an interrupted session
-                try:
+            number = 1  # the header's
+            try:
+                for line in fh:
+                    number += 1
+                    if not line.endswith("\n"):
+                        return  # the torn last line of an interrupted session
                     record = json.loads(line)
-                except json.JSONDecodeError:
-                    raise LogError(f"{path}:{number}: not a JSON record") from None
-                if "rx" in record:
-                    yield float(record["t"]), bytes.fromhex(record["rx"])
-                elif "fix" in record and fixes is not None:
-                    fixes.append(record["fix"])
+                    if not isinstance(record, dict):
+                        raise ValueError("not a record")
+                    if "rx" in record:
+                        yield float(record["t"]), bytes.fromhex(record["rx"])
+                    elif "fix" in record and fixes is not None:
+                        fixes.append(record["fix"])
+            except (ValueError, TypeError, KeyError, RecursionError):  # JSONDecodeError too
+                raise LogError(
+                    f"{path}:{number}: not a session log record ({{'t', 'rx': hex}} or "
+                    "{'t', 'fix'}): is the log damaged?"
+                ) from None
 
     return header, chunks()
 

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from theodolite.errors import TheodoliteError
-from theodolite.fileio import atomic_write_text
+from theodolite.fileio import atomic_write_text, read_text
 from theodolite.laser.rotation import from_euler_deg
 
 FORMAT = "theodolite.laser-setup/1"
@@ -172,6 +172,8 @@ def parse_setup(text: str, source: str = "setup") -> Setup:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SetupError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise SetupError(f"{source}: nested too deeply to be a setup file") from None
     lines = _Lines(text)
     try:
         return _validate(doc, lines)
@@ -245,12 +247,7 @@ def _validate(doc: dict, lines: _Lines) -> Setup:
 
 
 def load_setup(path: Path | str) -> Setup:
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SetupError(f"cannot read setup {path}: {exc.strerror}") from None
-    return parse_setup(text, str(path))
+    return parse_setup(read_text(path, "setup", SetupError), str(path))
 
 
 def _list(values) -> str:
