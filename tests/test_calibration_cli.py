@@ -60,7 +60,7 @@ def test_calibrate_lsq_writes_the_weights_format(tmp_path, data_csv, capsys):
     )
     assert code == 0
     doc = json.loads(out_path.read_text())
-    assert doc["format"] == "theodolite.bearing-weights/1"
+    assert doc["format"] == "theodolite.bearing-weights/2"
     assert {"eta", "lambda", "psi_deg", "window", "mode", "optimizer", "seed"} <= set(doc)
     assert {"dataset_sha256", "robot_id", "fitness"} <= set(doc)
     assert doc["dataset_sha256"] == dataset.read_csv(data_csv).sha256

@@ -54,7 +54,7 @@ def test_handshake_accepts_the_same_protocol():
 
 def test_handshake_refuses_another_major_version_naming_both():
     client = MonaClient(ScriptedTransport(lambda req: [ping_reply(req.seq, major=7)]))
-    with pytest.raises(VersionMismatch, match=r"speaks protocol 7\.3, this host speaks 1\.0"):
+    with pytest.raises(VersionMismatch, match=r"speaks protocol 7\.3, this host speaks 2\.0"):
         client.handshake()
 
 
@@ -78,6 +78,8 @@ def bearing_frame(seq):
         active=2,
         saturated=0,
         centre=0,
+        range=1234,
+        range_status=0,
         s=(1,) * 8,
     )
 
@@ -88,7 +90,7 @@ def test_stale_replies_are_dropped_and_streamed_frames_kept():
         return [ping_reply(req.seq - 1), bearing_frame(req.seq), ping_reply(req.seq)]
 
     client = MonaClient(ScriptedTransport(answer))
-    assert client.ping().protocol_version == "1.3"
+    assert client.ping().protocol_version == f"{PROTOCOL.major}.3"
     first = next(client.streamed())
     assert first.deg == pytest.approx(22.5) and first.valid
 

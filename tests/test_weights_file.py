@@ -1,4 +1,4 @@
-"""Weights and the `theodolite.bearing-weights/1` file format."""
+"""Weights and the `theodolite.bearing-weights/2` file format (and reading /1)."""
 
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def test_save_then_load_round_trips_with_meta(tmp_path):
     path = tmp_path / "w.json"
     save_weights(path, w, **meta)
     doc = json.loads(path.read_text())
-    assert doc["format"] == "theodolite.bearing-weights/1"
+    assert doc["format"] == "theodolite.bearing-weights/2"
     assert doc["lambda"] == [1.0] * 8 and doc["psi_deg"] == list(PSI_DEG)
     loaded, loaded_meta = load_weights(path)
     assert loaded == w and loaded_meta == meta

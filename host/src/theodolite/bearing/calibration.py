@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from theodolite.bearing import correction as corr_mod
 from theodolite.bearing import dataset as ds_mod
 from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing import ga, model, optimize
@@ -23,6 +24,7 @@ from theodolite.bearing.weights import Weights
 from theodolite.errors import TheodoliteError
 
 OPTIMIZERS = ("ga", "lsq", "de")
+CORRECTIONS = ("none", "range")  # range: range model + range-aware bearing correction
 AGREEMENT_LIMIT_DEG = 0.02  # float model vs firmware kernel, on the dataset
 
 
@@ -128,6 +130,9 @@ class Calibration:
     train_after: ev_mod.Evaluation
     held_before: ev_mod.Evaluation | None
     held_after: ev_mod.Evaluation | None
+    correction: corr_mod.Correction | None = None  # with --correction range
+    train_corrected: ev_mod.Evaluation | None = None
+    held_corrected: ev_mod.Evaluation | None = None
 
     @property
     def agreement_ok(self) -> bool:
@@ -135,11 +140,42 @@ class Calibration:
 
     def fitness(self) -> dict:
         """What the weights file keeps about the fit."""
-        return {
+        out = {
             "J_deg2": self.train_after.j,
             "rms_deg": self.train_after.rms,
             "holdout_rms_deg": self.held_after.rms if self.held_after else None,
         }
+        if self.train_corrected is not None:
+            out["corrected_rms_deg"] = self.train_corrected.rms
+            out["corrected_holdout_rms_deg"] = (
+                self.held_corrected.rms if self.held_corrected else None
+            )
+            out.update({f"train_{k}": v for k, v in self.train_corrected.range_stats().items()})
+            if self.held_corrected is not None:
+                out.update(
+                    {f"holdout_{k}": v for k, v in self.held_corrected.range_stats().items()}
+                )
+        return out
+
+
+def fit_correction(
+    train: ds_mod.Dataset, weights: Weights, emitter_gain: float = 1.0
+) -> corr_mod.Correction:
+    """The range model and bearing correction on top of fitted weights (front window)."""
+    from theodolite.bearing import kernel
+
+    if weights.window != "front":
+        raise CalibrationError("the range model and correction serve the front window only")
+    angle, status, _ = kernel.bearing_batch_raw(train.intensities, weights)
+    return corr_mod.fit(
+        train.angle_deg,
+        train.distance_cm,
+        angle,
+        status == kernel.STATUS_OK,
+        train.intensities,
+        corr_mod.saturation_mask(train.intensities),
+        emitter_gain,
+    )
 
 
 def calibrate(
@@ -149,10 +185,17 @@ def calibrate(
     engine: str = "auto",
     progress: Callable[[int, int], None] | None = None,
     robot_id: int = 0,
+    correction: str = "none",
+    emitter_gain: float = 1.0,
 ) -> Calibration:
     """Hold out whole (angle, distance) cells (a share `holdout`, drawn from the settings'
-    seed), fit on the rest, and score Eq. 1 and the fit with `engine`."""
+    seed), fit on the rest, and score Eq. 1 and the fit with `engine`; correction "range"
+    also fits the range model and bearing correction and scores them (kernel only)."""
+    if correction not in CORRECTIONS:
+        raise CalibrationError(f"correction must be one of {', '.join(CORRECTIONS)}")
     engine = ev_mod.resolve_engine(engine)
+    if correction == "range" and engine != "kernel":
+        raise CalibrationError("--correction range is scored with the kernel: drop --engine float")
     mask = (
         ds_mod.holdout_mask(data, holdout, settings.seed)
         if holdout is not None
@@ -162,6 +205,7 @@ def calibrate(
     result = fit(train, settings, progress, robot_id)
     agreement = ev_mod.agreement_deg(data, result.weights) if engine == "kernel" else None
     scored = held.size > 0
+    corr = fit_correction(train, result.weights, emitter_gain) if correction == "range" else None
     return Calibration(
         settings=settings,
         data=data,
@@ -174,4 +218,9 @@ def calibrate(
         train_after=ev_mod.evaluate(train, result.weights, engine),
         held_before=ev_mod.evaluate(held, None, engine) if scored else None,
         held_after=ev_mod.evaluate(held, result.weights, engine) if scored else None,
+        correction=corr,
+        train_corrected=ev_mod.evaluate(train, result.weights, engine, corr) if corr else None,
+        held_corrected=(
+            ev_mod.evaluate(held, result.weights, engine, corr) if corr and scored else None
+        ),
     )

@@ -29,6 +29,7 @@ WINDOW_NAMES = {PROTOCOL.enums["window"][w.upper()]: w for w in WINDOWS}
 SLOT_NAMES = {v: k for k, v in PROTOCOL.enums["weight_status"].items()}
 EMIT_MODES = {k.lower(): v for k, v in PROTOCOL.enums["emit"].items()}
 NO_NEIGHBOUR = PROTOCOL.enums["bearing_status"]["NO_NEIGHBOUR"]
+RANGE_STATUS_NAMES = {v: k for k, v in PROTOCOL.enums["range_status"].items()}
 
 
 class DeviceError(DeviceFailure):
@@ -107,6 +108,12 @@ class Bearing:
     saturated: int  # bit i: IR(i+1) saturated
     centre: int  # 0-based sensor at the window centre
     s: tuple[int, ...]  # IR1..IR8 intensities (counts)
+    range_01mm: int = 0  # 0.1 mm; 0 with range_status NONE
+    range_status: str = "NONE"  # OK, NEARER (an upper bound), FARTHER (a lower bound), NONE
+
+    @property
+    def range_cm(self) -> float | None:
+        return None if self.range_status == "NONE" else self.range_01mm / 100.0
 
     @classmethod
     def from_fields(cls, f: dict) -> Bearing:
@@ -119,6 +126,8 @@ class Bearing:
             saturated=f["saturated"],
             centre=f["centre"],
             s=tuple(f["s"]),
+            range_01mm=f["range"],
+            range_status=RANGE_STATUS_NAMES[f["range_status"]],
         )
 
 
@@ -194,24 +203,24 @@ class MonaClient:
             try:
                 payload = self.transport.receive(min(REPLY_TIMEOUT_S, left))
                 reply = messages.decode(PROTOCOL, payload, "to_host")
+            except NoReply:
+                if time.monotonic() >= deadline:
+                    raise self._past_deadline(name, streamed) from None
+                raise
             except messages.MessageError as exc:
                 raise BadReply(f"undecodable reply from {self.transport.port}: {exc}") from None
             if reply.name == "BEARING":
                 self._streamed.append(reply)
+                streamed += 1
             elif reply.seq == seq:
                 return _check_reply(reply)
 
     def ping(self) -> PingInfo:
         f = self.request("PING")
-            except NoReply:
-                if time.monotonic() >= deadline:
-                    raise self._past_deadline(name, streamed) from None
-                raise
         return PingInfo(
             f"{f['fw_major']}.{f['fw_minor']}.{f['fw_patch']}",
             f"{f['proto_major']}.{f['proto_minor']}",
             f["schema_hash"],
-                streamed += 1
         )
 
     def handshake(self) -> PingInfo:
@@ -320,6 +329,34 @@ class MonaClient:
                 f"{back}, expected {expected}"
             )
         return slot, seq
+
+    def set_correction(self, corr) -> tuple[str, int]:
+        """Commit a range model and bearing correction (bearing.correction.Correction) to the
+        board's EEPROM and read it back; returns (slot, sequence number)."""
+        f = self.request(
+            "SET_CORRECTION",
+            flags=corr.flags,
+            emitter_gain=corr.gain_code(),
+            range_h=corr.range_q11,
+            gain_g=corr.gain_q5,
+            bearing_c=corr.bearing_steps,
+        )
+        back = self.request("GET_CORRECTION")
+        sent = (corr.flags, tuple(corr.range_q11), tuple(corr.gain_q5), tuple(corr.bearing_steps))
+        got = (
+            back["flags"],
+            tuple(back["range_h"]),
+            tuple(back["gain_g"]),
+            tuple(back["bearing_c"]),
+        )
+        if got != sent:
+            raise TheodoliteError("correction read-back differs after the commit")
+        return SLOT_NAMES[f["correction_status"]], f["correction_seq"]
+
+    def correction_state(self) -> tuple[str, int, int]:
+        """(DEFAULTS | SLOT_A | SLOT_B, sequence number, flags) of the correction in use."""
+        f = self.request("INFO")
+        return SLOT_NAMES[f["correction_status"]], f["correction_seq"], f["correction_flags"]
 
     def set_weights_raw(self, eta, lam, window: int, robot_id: int = 0) -> tuple[str, int]:
         """SET_WEIGHTS without host-side validation (to see the firmware refuse bad values)."""

@@ -43,7 +43,11 @@ RANGE_STATUS = {"OK": 0, "NEARER": 1, "FARTHER": 2, "NONE": 3}
 # log2(1 + i / 16) in Q8 and 2^(i / 16) in Q14, i = 0..16: the firmware's tables.
 LOG2_TABLE = tuple(int(math.floor(math.log2(1 + i / 16) * 256 + 0.5)) for i in range(17))
 EXP2_TABLE = tuple(int(math.floor(2 ** (i / 16) * 16384 + 0.5)) for i in range(17))
-REG_H, REG_G, REG_C = 0.3, 0.3, 0.5  # second-difference penalties (per sqrt(row))
+REG_H, REG_G, REG_C = 0.02, 0.2, 0.02  # second-difference penalties (per sqrt(row)), chosen on
+# robots 1-5 of the scene model with held-out plan range-between (docs/bearing-calibration.md)
+# A READ_RAW average this close to full scale had a sample at 1023: the host's saturation
+# flag for datasets, which keep counts only (the firmware flags any sample at 1023).
+SATURATED_COUNTS = 1000
 
 
 class CorrectionError(WeightsError):
@@ -55,7 +59,9 @@ class Correction:
     """The range model (H, G) and the bearing correction table (C), as the firmware stores
     them, plus this robot's own emitter gain measured in the calibration rig."""
 
-    range_q11: tuple[int, ...] = (0,) * L_NODES  # H: log2(range / 0.1 mm), Q11 (0..32767), l = 4..12
+    range_q11: tuple[int, ...] = (
+        0,
+    ) * L_NODES  # H: log2(range / 0.1 mm), Q11 (0..32767), l = 4..12
     gain_q5: tuple[int, ...] = (0,) * THETA_NODES  # G: log2 units, Q5, at -30..30 deg
     bearing_steps: tuple[int, ...] = (0,) * (THETA_NODES * Y_NODES)  # C: theta-major
     range_on: bool = False
@@ -92,7 +98,8 @@ class Correction:
             "range_log2_q11": list(self.range_q11),
             "gain_log2_q5": list(self.gain_q5),
             "bearing_steps": [
-                list(self.bearing_steps[i * Y_NODES : (i + 1) * Y_NODES]) for i in range(THETA_NODES)
+                list(self.bearing_steps[i * Y_NODES : (i + 1) * Y_NODES])
+                for i in range(THETA_NODES)
             ],
             "emitter_gain": self.emitter_gain,
             **self.meta,
@@ -121,6 +128,18 @@ class Correction:
 
 
 OFF = Correction()
+
+
+def from_meta(meta: dict, where: str) -> Correction | None:
+    """The correction a weights file carries (its "correction" key), or None."""
+    doc = meta.get("correction")
+    return None if doc is None else Correction.from_document(doc, where)
+
+
+def saturation_mask(intensities) -> np.ndarray:
+    """Per row, bit i set where IR(i+1) reads at least SATURATED_COUNTS."""
+    s = np.asarray(intensities, dtype=np.int64)
+    return ((s >= SATURATED_COUNTS) * (1 << np.arange(s.shape[1]))).sum(axis=1).astype(np.uint8)
 
 
 # -- the fixed-point kernel (twin of bearing.c's bearing_range) -----------------------------
@@ -158,7 +177,9 @@ def _node(v: np.ndarray, last: int, shift: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def theta_node(angle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return _node(np.asarray(angle, dtype=np.int64) * THETA_SCALE + THETA_ORIGIN, THETA_NODES - 1, 16)
+    return _node(
+        np.asarray(angle, dtype=np.int64) * THETA_SCALE + THETA_ORIGIN, THETA_NODES - 1, 16
+    )
 
 
 def l_node(ell: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -310,7 +331,10 @@ def fit(
     iy, fy = y_node(y)
     wt, wy = _hat(it[use], ft[use], THETA_NODES), _hat(iy[use], fy[use], Y_NODES)
     b = (wt[:, :, None] * wy[:, None, :]).reshape(-1, THETA_NODES * Y_NODES)
-    err = np.asarray(angle_deg, dtype=float)[use] - np.asarray(raw_angle, dtype=float)[use] * BAM16_DEG
+    err = (
+        np.asarray(angle_deg, dtype=float)[use]
+        - np.asarray(raw_angle, dtype=float)[use] * BAM16_DEG
+    )
     err = (err + 180.0) % 360.0 - 180.0
     pen_t = np.kron(_diff2(THETA_NODES), np.eye(Y_NODES)) * REG_C
     pen_y = np.kron(np.eye(THETA_NODES), _diff2(Y_NODES)) * REG_C

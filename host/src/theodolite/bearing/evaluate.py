@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from theodolite.bearing import correction as corr_mod
 from theodolite.bearing import model
 from theodolite.bearing.dataset import Dataset
 from theodolite.bearing.weights import Weights
@@ -75,8 +76,32 @@ class Evaluation:
             for v in np.unique(values)
         }
 
-    def to_json(self) -> dict:
+    @property
+    def has_range(self) -> bool:
+        return "range_cm" in self.extra
+
+    def range_stats(self, rows=None) -> dict:
+        """Range errors over the unflagged readings (status OK) of `rows` (default all):
+        RMS in cm, relative RMS and largest relative error; flagged share of all rows."""
+        rows = np.ones(self.m, dtype=bool) if rows is None else rows
+        ok = rows & (self.extra["range_status"] == corr_mod.RANGE_STATUS["OK"])
+        err = self.extra["range_cm"][ok] - self.distance_cm[ok]
+        rel = err / self.distance_cm[ok]
+        n = int(rows.sum())
         return {
+            "range_rms_cm": float(np.sqrt(np.mean(err**2))) if err.size else None,
+            "range_rel_rms": float(np.sqrt(np.mean(rel**2))) if rel.size else None,
+            "range_max_rel_error": float(np.max(np.abs(rel))) if rel.size else None,
+            "range_flagged_share": float(1 - ok.sum() / n) if n else 0.0,
+        }
+
+    def range_by_distance(self) -> dict[float, dict]:
+        return {
+            float(d): self.range_stats(self.distance_cm == d) for d in np.unique(self.distance_cm)
+        }
+
+    def to_json(self) -> dict:
+        out = {
             "M": self.m,
             "J_deg2": self.j,
             "rms_deg": self.rms,
@@ -85,15 +110,49 @@ class Evaluation:
             "invalid": int(np.count_nonzero(~self.valid)),
             "engine": self.engine,
         }
+        if self.has_range:
+            out.update(self.range_stats())
+            out["rms_deg_by_distance"] = {f"{d:g}": e for d, e in self.rms_by("distance").items()}
+            out["range_by_distance"] = {f"{d:g}": v for d, v in self.range_by_distance().items()}
+        return out
 
 
-def evaluate(dataset: Dataset, weights: Weights | None = None, engine: str = "auto") -> Evaluation:
-    """Eq. 1 (weights None: eta = lambda = 1, front window) or the given weights."""
+def evaluate(
+    dataset: Dataset,
+    weights: Weights | None = None,
+    engine: str = "auto",
+    correction: corr_mod.Correction | None = None,
+    neighbour_gain: float = 1.0,
+) -> Evaluation:
+    """Eq. 1 (weights None: eta = lambda = 1, front window) or the given weights; with a
+    correction whose range model is on, also the range and (bearing_on) the corrected
+    bearing, exactly as the firmware computes them. neighbour_gain: the emitter gain of the
+    neighbour in this dataset, when the receiver knows it (1: the calibration neighbour)."""
     weights = weights or Weights.defaults()
     engine = resolve_engine(engine)
-    est, valid = estimate(dataset.intensities, weights, engine)
+    if correction is None or not correction.range_on:
+        est, valid = estimate(dataset.intensities, weights, engine)
+        errors = model.wrap_deg(dataset.angle_deg - est)
+        return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, valid)
+    if engine != "kernel":
+        raise TheodoliteError(
+            "the range model and correction run on the kernel: use --engine kernel"
+        )
+    s = np.asarray(dataset.intensities)
+    res = corr_mod.range_batch(
+        s.astype(np.int64),
+        corr_mod.saturation_mask(s),
+        weights,
+        correction,
+        corr_mod.gain_q8(neighbour_gain),
+    )
+    from theodolite.bearing import kernel
+
+    valid = res.bearing_status != kernel.NO_NEIGHBOUR
+    est = np.where(valid, res.angle.astype(np.float64) * kernel.BAM16_DEG, 0.0)
+    extra = {"range_cm": res.range_01mm.astype(np.float64) / 100.0, "range_status": res.status}
     errors = model.wrap_deg(dataset.angle_deg - est)
-    return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, valid)
+    return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, valid, extra)
 
 
 def agreement_deg(dataset: Dataset, weights: Weights) -> float:

@@ -46,6 +46,22 @@ PLANS = {
         2,
         "25 angles from -60 to 60 deg every 5 deg x 11 distances 5-20 cm x 2 repeats (M = 550)",
     ),
+    "range": Plan(
+        "range",
+        tuple(float(a) for a in np.arange(-30.0, 30.1, 7.5)),
+        tuple(float(d) for d in range(5, 21)),
+        3,
+        "for --correction range: 9 angles -30..30 deg every 7.5 deg x 16 distances 5-20 cm"
+        " x 3 repeats (M = 432)",
+    ),
+    "range-between": Plan(
+        "range-between",
+        tuple(float(a) for a in np.arange(-26.25, 26.3, 7.5)),
+        tuple(float(d) for d in np.arange(5.5, 20.0, 1.0)),
+        2,
+        "held out from 'range': the 8 angles and 15 distances half way between its cells"
+        " x 2 repeats (M = 240)",
+    ),
 }
 
 

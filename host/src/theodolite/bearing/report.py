@@ -49,3 +49,25 @@ def rms_cell_table(labelled: list[tuple[str, Evaluation]], key: str) -> str:
         by = ev.rms_by(key)
         rows.append([label, *[f"{by[k]:.2f}" if k in by else "" for k in keys]])
     return _grid(header, rows)
+
+
+def _fmt_opt(v, spec: str) -> str:
+    return "-" if v is None else format(v, spec)
+
+
+def range_table(ev: Evaluation) -> str:
+    """Range error per distance: relative RMS and RMS (cm) over the unflagged readings, and
+    the share of readings flagged nearer/farther than (saturated or beyond the table)."""
+    header = ["distance (cm)", "rel RMS", "RMS (cm)", "max rel", "flagged"]
+    rows = []
+    for d, st in [*ev.range_by_distance().items(), ("all", ev.range_stats())]:
+        rows.append(
+            [
+                d if isinstance(d, str) else f"{d:g}",
+                _fmt_opt(st["range_rel_rms"], ".1%"),
+                _fmt_opt(st["range_rms_cm"], ".3f"),
+                _fmt_opt(st["range_max_rel_error"], ".1%"),
+                f"{st['range_flagged_share']:.0%}",
+            ]
+        )
+    return _grid(header, rows)

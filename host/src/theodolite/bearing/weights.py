@@ -1,4 +1,5 @@
-"""Bearing weights (eta, lambda per sensor) and their file format `theodolite.bearing-weights/1`.
+"""Bearing weights (eta, lambda per sensor) and their file format `theodolite.bearing-weights/2`
+(/1 files, without the range model and correction, are still read).
 
 Conventions (GUIDE section 2): sensors IR1..IR8 at PSI_DEG, bearing 0 = IR1, clockwise positive.
 The paper's weights live in [0, 2] (Section 3.2); the firmware stores them in Q2.14.
@@ -17,7 +18,8 @@ from theodolite.fileio import atomic_write_text, load_json
 PSI_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, -135.0, -90.0, -45.0)  # IR1..IR8
 FRONT_SENSORS = (0, 1, 2, 6, 7)  # IR1, IR2, IR3, IR7, IR8: the paper's five sensors
 WINDOWS = ("front", "rotating")
-FORMAT = "theodolite.bearing-weights/1"
+FORMAT = "theodolite.bearing-weights/2"
+READ_FORMATS = ("theodolite.bearing-weights/1", FORMAT)  # /2 adds the optional "correction"
 WEIGHT_MIN = 0.0
 WEIGHT_MAX = 2.0
 SENSORS = 8
@@ -90,7 +92,7 @@ def to_document(weights: Weights, **meta) -> dict:
 
 
 def save_weights(path, weights: Weights, **meta) -> None:
-    """Write a `theodolite.bearing-weights/1` file atomically."""
+    """Write a `theodolite.bearing-weights/2` file atomically."""
     atomic_write_text(Path(path), json.dumps(to_document(weights, **meta), indent=2) + "\n")
 
 
@@ -98,8 +100,10 @@ def from_document(doc, where: str) -> tuple[Weights, dict]:
     """Weights and the remaining meta keys from a parsed document; `where` names it in errors."""
     if not isinstance(doc, dict):
         raise WeightsError(f"{where}: expected a JSON object, found {type(doc).__name__}")
-    if doc.get("format") != FORMAT:
-        raise WeightsError(f"{where}: key 'format' is {doc.get('format')!r}, expected {FORMAT!r}")
+    if doc.get("format") not in READ_FORMATS:
+        raise WeightsError(
+            f"{where}: key 'format' is {doc.get('format')!r}, expected one of {list(READ_FORMATS)}"
+        )
     for key in ("eta", "lambda"):
         if key not in doc:
             raise WeightsError(f"{where}: key {key!r} is missing")

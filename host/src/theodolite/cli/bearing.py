@@ -16,11 +16,12 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from theodolite import progress
+from theodolite.bearing import correction, eeprom_image, model, optimize, plans
 from theodolite.bearing import dataset as ds_mod
-from theodolite.bearing import eeprom_image, model, optimize, plans
 from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing.calibration import (
     AGREEMENT_LIMIT_DEG,
+    CORRECTIONS,
     OPTIMIZERS,
     Calibration,
     FitSettings,
@@ -28,12 +29,12 @@ from theodolite.bearing.calibration import (
 )
 from theodolite.bearing.client import EMIT_MODES, MonaClient, rate_to_sets
 from theodolite.bearing.layout import fmt_deg, relayout
-from theodolite.bearing.report import mean_error_table, rms_cell_table
+from theodolite.bearing.report import mean_error_table, range_table, rms_cell_table
 from theodolite.bearing.weights import FRONT_SENSORS, load_weights, save_weights
 from theodolite.cli import add_command, seed
 from theodolite.errors import TheodoliteError
-from theodolite.transport import DEFAULT_BAUD, NoReply, hexdump_trace
 from theodolite.fileio import check_output_dir, check_output_path
+from theodolite.transport import DEFAULT_BAUD, NoReply, hexdump_trace
 
 DEFAULT_WATCH_HZ = 10.0
 FORMATTER = argparse.ArgumentDefaultsHelpFormatter
@@ -80,8 +81,8 @@ def _register_simulate(subparsers) -> None:
 
 
 def cmd_simulate(args) -> int:
-    plan = plans.get_plan(args.plan)
     check_output_path(args.output)
+    plan = plans.get_plan(args.plan)
     data, comments = ds_mod.simulate_plan(
         args.robot_seed, plan, args.heterogeneity, args.samples, args.ambient_mv, args.noise_seed
     )
@@ -127,8 +128,8 @@ def cmd_collect(args) -> int:
         raise TheodoliteError("give either --port PORT (a robot) or --sim (the virtual board)")
     if not 1 <= args.sets <= ds_mod.READ_RAW_SETS_MAX:
         raise TheodoliteError(f"--sets must be 1..{ds_mod.READ_RAW_SETS_MAX} (READ_RAW)")
-    plan = plans.get_plan(args.plan)
     check_output_path(args.output)
+    plan = plans.get_plan(args.plan)
     source = f"sim robot_seed={args.robot_seed} heterogeneity={args.heterogeneity:g}"
     comments = (
         f"theodolite bearing collect plan={plan.name} sets={args.sets} "
@@ -212,6 +213,21 @@ def _register_calibrate(subparsers) -> None:
         default="auto",
         help="scoring engine (auto: the firmware's bit-exact kernel)",
     )
+    p.add_argument(
+        "--correction",
+        choices=CORRECTIONS,
+        default="none",
+        help="range: also fit the range model and the range-aware bearing correction "
+        "(front window; collect with --plan range); none: the paper's Eq. 1-3 only",
+    )
+    p.add_argument(
+        "--emitter-gain",
+        type=float,
+        default=1.0,
+        metavar="G",
+        help="this robot's own emitter gain against the rig's reference emitter, kept in the "
+        "weights file for the swarm (docs/bearing-calibration.md)",
+    )
     p.add_argument("-o", "--output", type=Path, required=True, help="weights JSON to write")
     p.set_defaults(handler=cmd_calibrate)
 
@@ -237,8 +253,18 @@ def cmd_calibrate(args) -> int:
         starts=args.starts,
     )
     bar = progress.bar(f"{args.optimizer} {args.mode}") if args.optimizer != "lsq" else None
-    cal = calibrate(data, settings, args.holdout, args.engine, bar, args.robot_id)
+    cal = calibrate(
+        data,
+        settings,
+        args.holdout,
+        args.engine,
+        bar,
+        args.robot_id,
+        args.correction,
+        args.emitter_gain,
+    )
     _print_calibration(args, cal)
+    extra = {"correction": cal.correction.to_document()} if cal.correction else {}
     save_weights(
         args.output,
         cal.result.weights,
@@ -248,6 +274,7 @@ def cmd_calibrate(args) -> int:
         dataset_sha256=data.sha256,
         fitness=cal.fitness(),
         scored_with=cal.engine,
+        **extra,
     )
     print(f"\nwrote {args.output}")
     if args.plots is not None:
@@ -299,6 +326,23 @@ def _print_calibration(args, cal: Calibration) -> None:
         print(rms_cell_table(labelled, "angle"))
         print()
         print(rms_cell_table(labelled, "distance"))
+    if cal.train_corrected is not None:
+        _print_corrected(args, cal)
+
+
+def _print_corrected(args, cal: Calibration) -> None:
+    held = cal.held_corrected
+    print("\nrange model and range-aware bearing correction (firmware kernel):")
+    print(_before_after("training", cal.train_after, cal.train_corrected))
+    if held is not None and cal.held_after is not None:
+        print(_before_after("held-out", cal.held_after, held))
+        print(f"held-out RMS ratio corrected / {args.mode}: {held.rms / cal.held_after.rms:.3f}")
+    print()
+    rows = [(f"{args.mode} {args.optimizer}", cal.train_after), ("corrected", cal.train_corrected)]
+    print(mean_error_table(rows))
+    ev = held if held is not None else cal.train_corrected
+    print(f"\nrange error by distance ({'held-out' if held is not None else 'training'} rows):")
+    print(range_table(ev))
 
 
 # -- evaluate --------------------------------------------------------------------------------
@@ -328,8 +372,11 @@ def _register_evaluate(subparsers) -> None:
 
 def cmd_evaluate(args) -> int:
     data = ds_mod.read_csv(args.data)
-    weights = load_weights(args.weights)[0] if args.weights else None
-    ev = ev_mod.evaluate(data, weights, args.engine)
+    weights, corr = None, None
+    if args.weights:
+        weights, meta = load_weights(args.weights)
+        corr = correction.from_meta(meta, str(args.weights))
+    ev = ev_mod.evaluate(data, weights, args.engine, corr)
     if args.json:
         print(json.dumps(ev.to_json()))
         return 0
@@ -343,6 +390,10 @@ def cmd_evaluate(args) -> int:
     print(mean_error_table([(label, ev)]))
     print()
     print(rms_cell_table([(label, ev)], "distance"))
+    if ev.has_range:
+        corrected = "yes" if corr is not None and corr.bearing_on else "no"
+        print(f"\nrange error by distance (bearing corrected: {corrected}):")
+        print(range_table(ev))
     return 0
 
 
@@ -365,6 +416,7 @@ def _register_layout(subparsers) -> None:
 
 
 def cmd_layout(args) -> int:
+    check_output_path(args.plot, args.weights)
     weights, _ = load_weights(args.weights)
     sensors = range(8) if args.all else FRONT_SENSORS
     print(
@@ -404,6 +456,7 @@ def _connect(args) -> MonaClient:
 def _info(args) -> int:
     with _connect(args) as client:
         info = client.info()
+        corr_status, corr_seq, corr_flags = client.correction_state()
     print(f"firmware        {info.firmware_version}")
     print(f"protocol        {info.protocol_version} (schema 0x{info.schema_hash:08X})")
     if info.weight_status == "DEFAULTS":
@@ -415,16 +468,26 @@ def _info(args) -> int:
     print(f"window          {info.window}")
     print(f"emitters        {info.emit}")
     print(f"sampling        {info.samples} samples per channel, {info.set_us} us per set")
+    if corr_status == "DEFAULTS":
+        print("correction      off (defaults): none stored, Eq. 1-3 unchanged, no range")
+    else:
+        on = [n for bit, n in ((1, "range"), (2, "bearing correction")) if corr_flags & bit]
+        print(
+            f"correction      EEPROM slot {corr_status.split('_')[1]}, sequence {corr_seq}: "
+            f"{', '.join(on) or 'off'}"
+        )
     return 0
-    check_output_path(args.plot, args.weights)
 
 
 def _bearing_line(b) -> str:
     if not b.valid:
         return "no neighbour"
     sat = f"  saturated 0x{b.saturated:02X}" if b.saturated else ""
+    rng = {"OK": "", "NEARER": "< ", "FARTHER": "> "}.get(b.range_status)
+    dist = f"  range {rng}{b.range_01mm / 100:.2f} cm" if rng is not None else ""
     return (
-        f"{b.deg:8.2f} deg  signal {b.signal:5d}  active {b.active}  centre IR{b.centre + 1}{sat}"
+        f"{b.deg:8.2f} deg  signal {b.signal:5d}  active {b.active}  centre IR{b.centre + 1}"
+        f"{dist}{sat}"
     )
 
 
@@ -456,17 +519,25 @@ def _watch(args) -> int:
 
 
 def _upload(args) -> int:
-    weights, _ = load_weights(args.weights)
+    weights, meta = load_weights(args.weights)
+    corr = correction.from_meta(meta, str(args.weights))
     with _connect(args) as client:
         slot, seq = client.upload(weights)
-    print(
-        f"uploaded {args.weights} to EEPROM slot {slot.split('_')[1]}, sequence {seq} "
-        f"(window {weights.window}, robot {weights.robot_id}); read back and verified"
-    )
+        print(
+            f"uploaded {args.weights} to EEPROM slot {slot.split('_')[1]}, sequence {seq} "
+            f"(window {weights.window}, robot {weights.robot_id}); read back and verified"
+        )
+        if corr is not None:
+            slot, seq = client.set_correction(corr)
+            print(
+                f"range model and correction to EEPROM slot {slot.split('_')[1]}, sequence "
+                f"{seq}; read back and verified"
+            )
     return 0
 
 
 def _download(args) -> int:
+    check_output_path(args.output)
     with _connect(args) as client:
         info = client.info()
         weights = client.get_weights()
@@ -489,6 +560,7 @@ def _emit(args) -> int:
 
 
 def _export(args) -> int:
+    check_output_path(args.output, args.weights)
     weights, _ = load_weights(args.weights)
     fmt = eeprom_image.write_image(args.output, weights, args.slot, args.seq)
     print(
@@ -537,11 +609,10 @@ def _register_device(subparsers) -> None:
         "upload",
         help="write a weights file to the board's EEPROM and verify it",
         description="Validate W.json (theodolite.bearing-weights/1), SET_WEIGHTS, read the "
-    check_output_path(args.output)
         "weights back and compare; prints the EEPROM slot and sequence number.",
     )
     _add_port(p)
-    p.add_argument("weights", help="weights file (theodolite.bearing-weights/1)")
+    p.add_argument("weights", help="weights file (theodolite.bearing-weights/2 or /1)")
     p.set_defaults(handler=_upload)
 
     p = add_command(
@@ -560,7 +631,6 @@ def _register_device(subparsers) -> None:
         help="own IR emitters off, on or modulated (to be someone's neighbour)",
         description="Switch the board's own emitters; neighbours see only 'modulated'.",
     )
-    check_output_path(args.output, args.weights)
     _add_port(p)
     p.add_argument("mode", choices=sorted(EMIT_MODES, key=EMIT_MODES.get))
     p.set_defaults(handler=_emit)
@@ -572,7 +642,7 @@ def _register_device(subparsers) -> None:
         description="Write the firmware's EEPROM weight record for W.json, as avrdude "
         "(.eep/.hex) or the virtual board (.bin) load it.",
     )
-    p.add_argument("weights", help="weights file (theodolite.bearing-weights/1)")
+    p.add_argument("weights", help="weights file (theodolite.bearing-weights/2 or /1)")
     p.add_argument("-o", "--output", required=True, help="image file: .eep, .hex or .bin")
     p.add_argument("--slot", choices=("A", "B"), default="A", help="default %(default)s")
     p.add_argument("--seq", type=int, default=1, help="sequence number (%(default)s)")

@@ -168,13 +168,22 @@ def compare_range(n: int, seed: int = 0, sets: int = 20) -> dict:
     same = total = 0
     for k in range(sets):
         m = n // sets
-        s, weights = kernel.accuracy_inputs(m, "front", "scene" if k % 2 == 0 else "uniform", seed + k)
+        s, weights = kernel.accuracy_inputs(
+            m, "front", "scene" if k % 2 == 0 else "uniform", seed + k
+        )
         sat = (rng.random(m) < 0.1) * rng.integers(0, 256, m)
         corr = random_correction(rng)
         ref = c_range_batch(s, sat, weights, corr)
         twin = corr_mod.range_batch(s, sat, weights, corr)
         rows = np.logical_and.reduce(
-            [a == b for a, b in zip((twin.angle, twin.bearing_status, twin.range_01mm, twin.status), ref, strict=True)]
+            [
+                a == b
+                for a, b in zip(
+                    (twin.angle, twin.bearing_status, twin.range_01mm, twin.status),
+                    ref,
+                    strict=True,
+                )
+            ]
         )
         same += int(rows.sum())
         total += m

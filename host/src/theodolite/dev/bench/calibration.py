@@ -1,11 +1,13 @@
 """`theodolite bench calibration`: the calibration figures (docs/bearing-calibration.md).
 
 1. The paper protocol (100 repetitions x 50 generations x population 100, M = 400, eta
-   mode) with theodolite's vectorised GA and with DEAP running the same operators on the
-   same objective in this process.
+   mode) with theodolite's vectorised GA (fast search objective, one and two threads) and
+   with DEAP running the same operators in this process, on whichever objective is quicker
+   for its one individual per call; and the SIMD level numpy found.
 2. lsq on the same data: time, and RMS against the GA's best.
 3. Quality on several strongly heterogeneous simulated robots: held-out RMS uncalibrated /
    eta / eta-lambda per optimiser and the train-vs-held-out gap.
+4. The range model and range-aware correction (dev/bench/range_correction.py).
 The last line is machine-readable: key=value pairs separated by spaces.
 """
 
@@ -24,6 +26,8 @@ from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing import ga, model, optimize, plans
 from theodolite.bearing.calibration import FitSettings, fit
 from theodolite.bearing.scene import Robot
+from theodolite.bearing.search_objective import SearchObjective
+from theodolite.dev.bench import range_correction
 from theodolite.errors import TheodoliteError
 
 PAPER_ROBOT_SEED = 1
@@ -31,7 +35,11 @@ LSQ_TIMING_RUNS = 20
 QUALITY_HETEROGENEITY = 1.5  # "strong": half again the typical spread
 HOLDOUT_FRACTION = 0.25
 READ_RAW_SETS = 8
-GA_TARGET_S, SPEEDUP_TARGET, LSQ_TARGET_MS = 2.0, 20.0, 50.0
+GA_TARGET_S, SPEEDUP_TARGET, LSQ_TARGET_MS = 1.0, 30.0, 50.0
+PER_CALL_ROUNDS, PER_CALL_CALLS = 5, 200  # to pick the objective DEAP is quicker with
+# numpy SIMD levels, best first; numpy vectorises arctan2 (SVML) from AVX512_SKX on
+SIMD_LEVELS = ("AVX512_SPR", "AVX512_ICL", "AVX512_SKX", "AVX512F", "AVX2", "AVX", "SSE42")
+SVML_LEVEL = "AVX512_SKX"
 
 
 @dataclass(frozen=True)
@@ -124,6 +132,25 @@ def deap_ga(objective, n_params: int, config: ga.GAConfig, repetitions: int, see
 # -- the benchmark ---------------------------------------------------------------------------
 
 
+def simd_level() -> tuple[str, bool]:
+    """The best SIMD level numpy found on this CPU, and whether its arctan2 is vectorised."""
+    from numpy._core._multiarray_umath import __cpu_features__ as found  # np.show_runtime's
+
+    level = next((name for name in SIMD_LEVELS if found.get(name)), "baseline")
+    return level, bool(found.get(SVML_LEVEL))
+
+
+def _per_call_us(objective, params: np.ndarray) -> float:
+    """Best time of one single-individual call, as DEAP makes them."""
+    rounds = []
+    for _ in range(PER_CALL_ROUNDS):
+        start = time.perf_counter()
+        for _ in range(PER_CALL_CALLS):
+            objective(params)
+        rounds.append((time.perf_counter() - start) / PER_CALL_CALLS)
+    return min(rounds) * 1e6
+
+
 def _time_ga(objective, runs: int = 3) -> tuple[float, float, ga.GAResult]:
     """Min and median wall time of the full paper protocol over `runs` runs."""
     ga.run(objective, 5, ga.GAConfig(generations=1, repetitions=2))  # load BLAS, warm caches
@@ -212,24 +239,43 @@ def run(args: CalibrationBench) -> int:
         ) from None
     engine = ev_mod.resolve_engine(args.engine)
     data = paper_data(PAPER_ROBOT_SEED)
-    objective = model.Objective(data.angle_deg, data.intensities, "eta")
+    exact = model.Objective(data.angle_deg, data.intensities, "eta")
+    search = SearchObjective(data.angle_deg, data.intensities, "eta")
+    level, svml = simd_level()
     print(f"paper protocol: robot {PAPER_ROBOT_SEED}, M = {data.size}, eta mode, Table 2 GA")
-    ga_min, ga_med, ga_result = _time_ga(objective)
+    print(
+        f"numpy {np.__version__} SIMD: {level} "
+        + ("(arctan2 vectorised, SVML)" if svml else f"(no {SVML_LEVEL}: arctan2 is scalar)")
+    )
+    ga_min, ga_med, ga_result = _time_ga(search)
+    ga2_min, ga2_med, _ = _time_ga(SearchObjective(data.angle_deg, data.intensities, "eta", 2))
+    one = np.ones((1, 5))
+    exact_us, search_us = _per_call_us(exact, one), _per_call_us(search, one)
+    deap_objective = exact if exact_us <= search_us else search
     deap_start = time.perf_counter()
     deap_j = deap_ga(
-        objective, 5, ga.GAConfig(), args.deap_repeats, args.seed, progress.bar("deap")
+        deap_objective, 5, ga.GAConfig(), args.deap_repeats, args.seed, progress.bar("deap")
     )
     deap_s = (time.perf_counter() - deap_start) * 100 / args.deap_repeats
     scaled = args.deap_repeats != 100
     lsq_min, lsq_med, lsq_fit = _time_lsq(data)
-    ga_rms, lsq_rms = np.sqrt(ga_result.best_j), np.sqrt(lsq_fit.j)
+    exact64 = model.Objective(data.angle_deg, data.intensities, "eta", dtype=np.float64)
+    ga_rms = float(np.sqrt(exact64(ga_result.best_params)[0]))  # the search's J is float32
+    lsq_rms = np.sqrt(lsq_fit.j)
     speedup = deap_s / ga_min
     note = f" (ran {args.deap_repeats}, scaled to 100)" if scaled else ""
     print(f"{'':28}{'time':>12}{'target':>12}{'best RMS (deg)':>16}")
-    print(f"{'theodolite GA (min of 3)':28}{ga_min:11.3f}s{'<= 2 s':>12}{ga_rms:16.4f}")
+    target = f"<= {GA_TARGET_S:g} s"
+    print(f"{'theodolite GA (min of 3)':28}{ga_min:11.3f}s{target:>12}{ga_rms:16.4f}")
     print(f"{'theodolite GA (median)':28}{ga_med:11.3f}s")
+    print(f"{'  2 threads (min of 3)':28}{ga2_min:11.3f}s")
+    print(f"{'  2 threads (median)':28}{ga2_med:11.3f}s")
     print(f"{'DEAP, same operators':28}{deap_s:11.3f}s{'':12}{np.sqrt(deap_j):16.4f}{note}")
-    print(f"{'speed-up':28}{speedup:11.1f}x{'>= 20x':>12}")
+    print(f"{'speed-up (1 thread)':28}{speedup:11.1f}x{f'>= {SPEEDUP_TARGET:g}x':>12}")
+    print(
+        f"DEAP calls the {'arctan2' if deap_objective is exact else 'fast'} objective, the "
+        f"quicker for one individual: {exact_us:.1f} us (arctan2) vs {search_us:.1f} us (fast)"
+    )
     print(f"{'lsq eta (min of 20)':28}{lsq_min * 1e3:10.2f}ms{'<= 50 ms':>12}{lsq_rms:16.4f}")
     print(f"{'lsq eta (median)':28}{lsq_med * 1e3:10.2f}ms")
     print(f"lsq RMS - GA best RMS: {lsq_rms - ga_rms:+.4f} deg (float model, training data)\n")
@@ -243,6 +289,9 @@ def run(args: CalibrationBench) -> int:
     fields = {
         "ga_s": f"{ga_min:.3f}",
         "ga_median_s": f"{ga_med:.3f}",
+        "ga2_s": f"{ga2_min:.3f}",
+        "ga2_median_s": f"{ga2_med:.3f}",
+        "simd": level,
         "deap_s": f"{deap_s:.3f}",
         "deap_scaled": int(scaled),
         "speedup": f"{speedup:.1f}",
@@ -259,6 +308,11 @@ def run(args: CalibrationBench) -> int:
         fields[f"heldout_{k}"] = f"{mean[k + '_held']:.3f}"
         fields[f"between_{k}"] = f"{mean[k + '_between']:.3f}"
         fields[f"gap_{k}"] = f"{mean[k + '_held'] - mean[k + '_train']:.3f}"
+    corrected, corrected_fields = range_correction.report(
+        range_correction.run_all(args.robots, args.seed)
+    )
+    print(f"\n{corrected}\n")
+    fields.update(corrected_fields)
     sys.stdout.flush()
     print(" ".join(f"{k}={v}" for k, v in fields.items()))
     return 0

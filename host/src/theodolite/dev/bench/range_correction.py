@@ -1,0 +1,171 @@
+"""The range model and range-aware bearing correction on heterogeneous robots: the part of
+`theodolite bench calibration` that measures them (docs/bearing-calibration.md).
+
+Every robot is calibrated on plan `range` (9 angles x 16 distances) and judged on plan
+`range-between` (the 8 angles and 15 distances half way between, fresh noise): eta-lambda
+(lsq) against the same weights plus the correction, both scored with the firmware kernel.
+Then the neighbour's emitter is made 20% weaker and stronger than in calibration, read
+without and with its gain (measured in the rig against the reference emitter).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from theodolite import progress
+from theodolite.bearing import correction as corr_mod
+from theodolite.bearing import dataset as ds_mod
+from theodolite.bearing import evaluate as ev_mod
+from theodolite.bearing import plans
+from theodolite.bearing.calibration import FitSettings, fit, fit_correction
+from theodolite.bearing.scene import Robot
+
+HETEROGENEITY = 1.0
+FIRST_ROBOT = 1
+READ_RAW_SETS = 8
+HELD_NOISE = 0x48454C44  # "HELD": the held-out plan's own noise stream
+NEIGHBOUR_GAINS = (0.8, 1.2)
+RATIO_MEDIAN_TARGET, RATIO_WORST_TARGET, RANGE_TARGET = 0.6, 0.9, 0.10
+
+
+@dataclass(frozen=True)
+class RobotResult:
+    seed: int
+    plain: ev_mod.Evaluation  # eta-lambda on the held-out plan
+    corrected: ev_mod.Evaluation  # the same weights + correction
+    neighbours: dict  # gain -> (uncompensated, compensated) Evaluation
+    measured_gain: dict  # gain -> the gain measured in the rig
+
+    @property
+    def ratio(self) -> float:
+        return self.corrected.rms / self.plain.rms
+
+
+def robot_data(seed: int, plan: str, gain: float = 1.0, heterogeneity: float = HETEROGENEITY):
+    """`plan` on robot `seed` with the neighbour's emitter `gain` times the calibration one."""
+    base = Robot.from_seed(seed, heterogeneity)
+    robot = replace(
+        base, params=replace(base.params, intensity_mv_cm2=base.params.intensity_mv_cm2 * gain)
+    )
+    stream = 0 if plan == "range" else HELD_NOISE
+    rng = np.random.default_rng([ds_mod.NOISE_STREAM, seed, stream, int(round(gain * 100))])
+    return ds_mod.simulate(robot, plans.get_plan(plan), READ_RAW_SETS, rng=rng)
+
+
+def rig_gain(gain: float) -> float:
+    """A neighbour's emitter gain as the rig measures it: the ideal reference receiver sees
+    the neighbour's emitter and the reference emitter over the paper plan."""
+    ref = robot_data(0, "paper", 1.0, heterogeneity=0.0)
+    other = robot_data(0, "paper", gain, heterogeneity=0.0)
+    return corr_mod.estimate_emitter_gain(ref.intensities, other.intensities)
+
+
+def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
+    train = robot_data(seed, "range")
+    held = robot_data(seed, "range-between")
+    weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq", seed=fit_seed)).weights
+    corr = fit_correction(train, weights)
+    neighbours = {}
+    for g, measured in gains.items():
+        data = robot_data(seed, "range-between", g)
+        neighbours[g] = (
+            ev_mod.evaluate(data, weights, "kernel", corr),
+            ev_mod.evaluate(data, weights, "kernel", corr, neighbour_gain=measured),
+        )
+    return RobotResult(
+        seed,
+        ev_mod.evaluate(held, weights, "kernel"),
+        ev_mod.evaluate(held, weights, "kernel", corr),
+        neighbours,
+        gains,
+    )
+
+
+def run_all(robots: int, fit_seed: int = 0) -> list[RobotResult]:
+    gains = {g: rig_gain(g) for g in NEIGHBOUR_GAINS}
+    bar = progress.bar("range correction")
+    out = []
+    for k in range(robots):
+        out.append(run_robot(FIRST_ROBOT + k, gains, fit_seed))
+        if bar:
+            bar(k + 1, robots)
+    return out
+
+
+def _pct(v) -> str:
+    return "   -" if v is None else f"{v:6.1%}"
+
+
+def report(results: list[RobotResult]) -> tuple[str, dict]:
+    """The printed tables and the key=value fields for the bench's last line."""
+    lines = [
+        f"range model + range-aware bearing correction: robots {FIRST_ROBOT}.."
+        f"{FIRST_ROBOT + len(results) - 1} at heterogeneity {HETEROGENEITY:g}, trained on plan "
+        "range, judged on plan range-between (angles and distances between the trained ones), "
+        "firmware kernel",
+        f"{'robot':>5} {'eta-lambda':>11} {'corrected':>10} {'ratio':>7} {'range rel':>10}"
+        f" {'RMS cm':>7} {'max rel':>8} {'flagged':>8}",
+    ]
+    for r in results:
+        st = r.corrected.range_stats()
+        lines.append(
+            f"{r.seed:5d} {r.plain.rms:10.3f}d {r.corrected.rms:9.3f}d {r.ratio:7.3f}"
+            f" {_pct(st['range_rel_rms']):>10} {st['range_rms_cm'] or 0:7.3f}"
+            f" {_pct(st['range_max_rel_error']):>8} {st['range_flagged_share']:8.1%}"
+        )
+    ratios = [r.ratio for r in results]
+    rel = [r.corrected.range_stats()["range_rel_rms"] or 0.0 for r in results]
+    worst = results[int(np.argmax(ratios))].seed
+    lines.append(
+        f"bearing ratio corrected / eta-lambda: median {np.median(ratios):.3f} (target <= "
+        f"{RATIO_MEDIAN_TARGET}), worst {max(ratios):.3f} on robot {worst} (target <= "
+        f"{RATIO_WORST_TARGET})"
+    )
+    lines.append(
+        f"range relative RMS (unflagged readings): median {np.median(rel):.1%}, worst "
+        f"{max(rel):.1%} (target <= {RANGE_TARGET:.0%}); robots within: "
+        f"{sum(v <= RANGE_TARGET for v in rel)} of {len(rel)}"
+    )
+    lines += ["", "range by distance, all robots pooled (unflagged readings):"]
+    dists = np.unique(results[0].corrected.distance_cm)
+    lines.append(f"{'cm':>5} {'rel RMS':>8} {'flagged':>8}")
+    for d in dists:
+        errs, flagged, n = [], 0, 0
+        for r in results:
+            ev = r.corrected
+            at = ev.distance_cm == d
+            ok = at & (ev.extra["range_status"] == corr_mod.RANGE_STATUS["OK"])
+            errs.append((ev.extra["range_cm"][ok] - d) / d)
+            flagged += int(at.sum() - ok.sum())
+            n += int(at.sum())
+        e = np.concatenate(errs)
+        rms = float(np.sqrt(np.mean(e**2))) if e.size else None
+        lines.append(f"{d:5g} {_pct(rms):>8} {flagged / n:8.1%}")
+    lines += ["", "neighbour emitter unlike the calibration one (medians over robots):"]
+    lines.append(f"{'gain':>5} {'rig':>6} {'bearing':>8} {'range rel':>10} {'with gain':>10}")
+    base_b = np.median([r.corrected.rms for r in results])
+    lines.append(f"{1.0:5.2f} {1.0:6.3f} {base_b:7.3f}d {np.median(rel):10.1%} {'':>10}")
+    fields = {
+        "corrected_ratio_median": f"{np.median(ratios):.3f}",
+        "corrected_ratio_worst": f"{max(ratios):.3f}",
+        "range_rel_rms_median": f"{np.median(rel):.4f}",
+        "range_rel_rms_worst": f"{max(rel):.4f}",
+    }
+    for g in NEIGHBOUR_GAINS:
+        raw = [r.neighbours[g][0] for r in results]
+        comp = [r.neighbours[g][1] for r in results]
+        b = np.median([ev.rms for ev in raw])
+        rr = np.median([ev.range_stats()["range_rel_rms"] or 0.0 for ev in raw])
+        rc = np.median([ev.range_stats()["range_rel_rms"] or 0.0 for ev in comp])
+        lines.append(f"{g:5.2f} {results[0].measured_gain[g]:6.3f} {b:7.3f}d {rr:10.1%} {rc:10.1%}")
+        tag = f"{int(round(g * 100))}"
+        fields[f"gain{tag}_bearing_rms"] = f"{b:.3f}"
+        fields[f"gain{tag}_range_rel_rms"] = f"{rr:.4f}"
+        fields[f"gain{tag}_range_rel_rms_with_gain"] = f"{rc:.4f}"
+    lines.append(
+        "(rig: the gain measured against the reference emitter; with gain: the receiver "
+        "knows its neighbour's gain, from the neighbour's weights file)"
+    )
+    return "\n".join(lines), fields
