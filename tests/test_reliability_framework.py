@@ -68,6 +68,7 @@ def test_registering_two_functions_under_one_name_is_refused(toy):
 def test_the_package_registers_its_campaign_modules_in_the_issues_order():
     found = campaigns()
     assert [c.number for c in found] == sorted(c.number for c in found)
+    assert {"fuzz-firmware", "power-cuts"} <= {c.name for c in found}
 
 
 def test_runner_prints_a_table_with_the_replay_line_and_the_last_line(toy, capsys):

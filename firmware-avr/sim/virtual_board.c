@@ -14,7 +14,13 @@
  * bootloader's 0.83 s wait for avrdude lasts 0.83 s (free-running it would pass in 0.2 s), and
  * UART polling does not sleep (simavr's POLL_SLEEP would slow the polling bootloader 75-fold).
  *
- * The first line on stdout is "port: /dev/pts/N"; simavr's own chatter goes to stderr.
+ * The first line on stdout is "port: /dev/pts/N"; simavr's own chatter goes to stderr. The pty
+ * is the harness's own bridge (not simavr 1.6's uart_pty, whose thread stops passing input on
+ * after ~600 bytes arrive while the MCU sends nothing): bytes from the host go into UART0 only
+ * while its receive FIFO has room, the rest wait in the kernel's pty buffer (so a host that
+ * writes faster than the line blocks, as on a real port), and output is buffered up to
+ * PTY_OUT_BYTES while the host does not read. When the parent process dies (even by SIGKILL)
+ * the harness exits.
  * Control protocol (one line per command, one reply line "ok [value]" or "error <why>"):
  *   mv ON0 .. ON7 OFF0 .. OFF7   millivolts at ADC0..7 while the neighbour's emitter is on/off
  *   noise SEED SIGMA_MV          Gaussian noise added to every conversion (SIGMA 0: none)
@@ -22,15 +28,25 @@
  *   reset-after-cycles N         reset once N more cycles have run
  *   reset-after-writes N         reset right after the N-th further EEPROM byte write
  *   cycles                       the MCU cycle counter
- *   stats                        "conversions=N sets=N resets=N eeprom_writes=N cycles=N"
+ *   reset-after-cycles N next-write   reset N cycles after the next EEPROM byte write lands
+ *   reset-cancel                 forget every reset armed above that has not happened
+ *   stats                        "conversions=N sets=N resets=N eeprom_writes=N cycles=N
+ *                                 boots=N watchdog_resets=N rx_bytes=N tx_bytes=N
+ *                                 tx_dropped=N write_cycle=N anchor_cycle=N"; boots counts
+ *                                 every start at the reset vector, watchdog_resets those with
+ *                                 WDRF set in MCUSR; write_cycle is the latest EEPROM byte
+ *                                 write's cycle, anchor_cycle the write a next-write reset
+ *                                 counted from
  * The neighbour's emitter is a 500 Hz square wave (on for the first 16000 cycles of every
  * 32000), like the firmware's own EMIT MODULATED. --measure-rate runs without pty or socket
  * for SECONDS of simulated time with a fixed neighbour and prints the measurement-set rate
  * counted from the firmware's status LED (PB7).
  */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <poll.h>
+#include <pty.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -38,6 +54,7 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <termios.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -48,7 +65,6 @@
 #include <sim_avr.h>
 #include <sim_elf.h>
 #include <sim_hex.h>
-#include <uart_pty.h>
 
 #define MCU_NAME "atmega2560"
 #define MCU_HZ 16000000UL
@@ -62,6 +78,11 @@
 #define FLASH_BYTES (256u * 1024u)
 #define BOOT_START 0x3E000u      /* byte address: the 8 KiB boot section of high fuse 0xD8 */
 #define PACE_EVERY_CYCLES 16000u /* 1 ms of simulated time between wall-clock checks */
+#define PTY_POLL_CYCLES 2000u    /* ~1.4 byte times at 115200 baud: the FIFO never runs dry */
+#define PTY_IN_BYTES 256u
+#define PTY_OUT_BYTES 65536u /* output kept while the host does not read; then dropped */
+#define MCUSR_DATA_ADDR 0x54
+#define MCUSR_WDRF 0x08u
 
 static volatile sig_atomic_t stop_requested;
 static avr_t *avr;
@@ -78,7 +99,9 @@ static int reset_now;
 static const char *flash_path; /* bootloader mode: the flash file */
 static uint8_t *flash_shadow;  /* the flash as last saved */
 static int in_boot;            /* the PC was in the boot section at the last check */
-static uint64_t conversions, resets, eeprom_writes, led_toggles;
+static uint64_t conversions, resets, eeprom_writes, led_toggles, boots, watchdog_resets;
+static long reset_cycles_after_write = -1; /* >= 0: armed for the next EEPROM byte write */
+static uint64_t write_cycle, anchor_cycle; /* the latest byte write; the one counted from */
 
 static void on_signal(int sig)
 {
@@ -161,10 +184,17 @@ static void on_eecr_write(avr_t *a, avr_io_addr_t addr, uint8_t v, void *param)
     }
     memcpy(eeprom_shadow, eeprom, EEPROM_BYTES);
     eeprom_writes++;
+    write_cycle = avr->cycle;
     save_eeprom();
     if (reset_after_writes > 0 && --reset_after_writes == 0) {
         reset_now = 1; /* power fails right after this byte landed */
         reset_after_writes = -1;
+    }
+    if (reset_cycles_after_write >= 0) {
+        anchor_cycle = avr->cycle;
+        reset_at_cycle = avr->cycle + (uint64_t)reset_cycles_after_write;
+        reset_now = reset_cycles_after_write == 0;
+        reset_cycles_after_write = -1;
     }
 }
 
@@ -319,6 +349,96 @@ static void boot_section_check(void)
     in_boot = boot;
 }
 
+/* The pty bridge between the host and UART0 (see the top of this file). */
+DEFINE_FIFO(uint16_t, uart_fifo); /* the accessors of avr_uart.h's receive FIFO */
+
+static struct {
+    int master, slave; /* the slave stays open here, so a host that closes it causes no EIO */
+    char name[64];
+    avr_uart_t *uart;
+    avr_irq_t *irq;
+    uint8_t in[PTY_IN_BYTES]; /* read from the host, not yet in the UART's FIFO */
+    size_t in_len, in_pos;
+    uint8_t out[PTY_OUT_BYTES]; /* ring: from the UART, not yet written to the host */
+    size_t out_head, out_len;
+    uint64_t rx_bytes, tx_bytes, tx_dropped;
+} host_link = {.master = -1, .slave = -1};
+
+static void on_uart_output(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)param;
+    host_link.tx_bytes++;
+    if (host_link.out_len == PTY_OUT_BYTES) {
+        host_link.tx_dropped++; /* nobody reads: the line's bytes are lost, as on a real port */
+        return;
+    }
+    host_link.out[(host_link.out_head + host_link.out_len++) % PTY_OUT_BYTES] = (uint8_t)value;
+}
+
+static int open_link(avr_t *a)
+{
+    for (avr_io_t *io = a->io_port; io; io = io->next) {
+        if (io->irq_ioctl_get == AVR_IOCTL_UART_GETIRQ('0')) {
+            host_link.uart = (avr_uart_t *)io; /* avr_io_t is its first member */
+        }
+    }
+    struct termios raw;
+    if (!host_link.uart || openpty(&host_link.master, &host_link.slave, host_link.name, NULL, NULL) != 0) {
+        fprintf(stderr, "error: cannot open a pty for UART0: %s\n", strerror(errno));
+        return -1;
+    }
+    if (tcgetattr(host_link.slave, &raw) == 0) {
+        cfmakeraw(&raw); /* no echo or line editing before the host configures the port */
+        tcsetattr(host_link.slave, TCSANOW, &raw);
+    }
+    fcntl(host_link.master, F_SETFL, fcntl(host_link.master, F_GETFL) | O_NONBLOCK);
+    host_link.irq = avr_io_getirq(a, AVR_IOCTL_UART_GETIRQ('0'), 0);
+    avr_irq_register_notify(host_link.irq + UART_IRQ_OUTPUT, on_uart_output, NULL);
+    return 0;
+}
+
+/* Move bytes both ways; input only while the UART receives and its FIFO has room. */
+static void pump_link(void)
+{
+    while (host_link.out_len) {
+        size_t run = PTY_OUT_BYTES - host_link.out_head;
+        ssize_t n = write(host_link.master, host_link.out + host_link.out_head,
+                          run < host_link.out_len ? run : host_link.out_len);
+        if (n <= 0) {
+            break; /* the host's buffer is full (EAGAIN): keep the rest for the next pump */
+        }
+        host_link.out_head = (host_link.out_head + (size_t)n) % PTY_OUT_BYTES;
+        host_link.out_len -= (size_t)n;
+    }
+    if (host_link.in_pos == host_link.in_len) {
+        ssize_t n = read(host_link.master, host_link.in, sizeof host_link.in);
+        host_link.in_pos = 0;
+        host_link.in_len = n > 0 ? (size_t)n : 0;
+    }
+    /* Held while the receiver is off (a booting firmware), as simavr's XON/XOFF would. */
+    while (host_link.in_pos < host_link.in_len && avr_regbit_get(avr, host_link.uart->rxen) &&
+           !uart_fifo_isfull(&host_link.uart->input)) {
+        avr_raise_irq(host_link.irq + UART_IRQ_INPUT, host_link.in[host_link.in_pos++]);
+        host_link.rx_bytes++;
+    }
+}
+
+/* After every instruction: count starts at the reset vector, and which were the watchdog's
+ * (WDRF survives simavr's watchdog reset; the firmware clears MCUSR at boot). */
+static void watch_boots(void)
+{
+    static int at_vector;
+    int now = avr->pc == avr->reset_pc;
+    if (now && !at_vector) {
+        boots++;
+        if (avr->data[MCUSR_DATA_ADDR] & MCUSR_WDRF) {
+            watchdog_resets++;
+        }
+    }
+    at_vector = now;
+}
+
 static void do_reset(void)
 {
     avr_reset(avr); /* starts at reset_pc: 0x3E000 in bootloader mode */
@@ -368,24 +488,45 @@ static void control_command(char *line, char *out, size_t cap)
     } else if (strcmp(cmd, "reset-after-cycles") == 0 || strcmp(cmd, "reset-after-writes") == 0) {
         char *tok = strtok(NULL, " \t\r\n");
         long long n = tok ? atoll(tok) : 0;
-        if (n <= 0) {
+        if (n <= 0 && !(n == 0 && tok && tok[0] == '0')) {
+            snprintf(out, cap, "error %s needs a count\n", cmd);
+            return;
+        }
+        if (n == 0 && strcmp(cmd, "reset-after-writes") == 0) {
             snprintf(out, cap, "error %s needs a positive count\n", cmd);
             return;
         }
-        if (cmd[12] == 'c') {
+        char *anchor = strtok(NULL, " \t\r\n");
+        if (anchor && (cmd[12] != 'c' || strcmp(anchor, "next-write") != 0)) {
+            snprintf(out, cap, "error %s takes a count%s\n", cmd,
+                     cmd[12] == 'c' ? " and optionally next-write" : "");
+            return;
+        }
+        if (cmd[12] == 'c' && anchor) {
+            reset_cycles_after_write = (long)n;
+        } else if (cmd[12] == 'c') {
             reset_at_cycle = avr->cycle + (uint64_t)n;
         } else {
             reset_after_writes = (long)n;
         }
         snprintf(out, cap, "ok\n");
+    } else if (strcmp(cmd, "reset-cancel") == 0) {
+        reset_at_cycle = 0;
+        reset_after_writes = reset_cycles_after_write = -1;
+        snprintf(out, cap, "ok\n");
     } else if (strcmp(cmd, "cycles") == 0) {
         snprintf(out, cap, "ok %llu\n", (unsigned long long)avr->cycle);
     } else if (strcmp(cmd, "stats") == 0) {
         snprintf(out, cap,
-                 "ok conversions=%llu sets=%llu resets=%llu eeprom_writes=%llu cycles=%llu\n",
+                 "ok conversions=%llu sets=%llu resets=%llu eeprom_writes=%llu cycles=%llu "
+                 "boots=%llu watchdog_resets=%llu rx_bytes=%llu tx_bytes=%llu tx_dropped=%llu "
+                 "write_cycle=%llu anchor_cycle=%llu\n",
                  (unsigned long long)conversions, (unsigned long long)led_toggles,
                  (unsigned long long)resets, (unsigned long long)eeprom_writes,
-                 (unsigned long long)avr->cycle);
+                 (unsigned long long)avr->cycle, (unsigned long long)boots,
+                 (unsigned long long)watchdog_resets, (unsigned long long)host_link.rx_bytes,
+                 (unsigned long long)host_link.tx_bytes, (unsigned long long)host_link.tx_dropped,
+                 (unsigned long long)write_cycle, (unsigned long long)anchor_cycle);
     } else {
         snprintf(out, cap, "error unknown command %s\n", cmd);
     }
@@ -567,23 +708,28 @@ int main(int argc, char **argv)
     if (control && open_control(control) != 0) {
         return 1;
     }
-    static uart_pty_t pty;
-    uart_pty_init(avr, &pty);
-    uart_pty_connect(&pty, '0');
-
+    if (open_link(avr) != 0) {
+        return 1;
+    }
     fflush(stdout);
     dup2(saved_stdout, STDOUT_FILENO);
     close(saved_stdout);
-    printf("port: %s\n", pty.pty.slavename);
+    printf("port: %s\n", host_link.name);
     fflush(stdout);
+    pid_t parent = getppid();
 
     signal(SIGINT, on_signal);
     signal(SIGTERM, on_signal);
     int state = cpu_Running;
     uint32_t since_poll = 0;
-    uint64_t paced_at = 0;
+    uint64_t paced_at = 0, pumped_at = 0;
     while (!stop_requested && state != cpu_Done && state != cpu_Crashed) {
+        watch_boots();
         state = avr_run(avr);
+        if (avr->cycle - pumped_at >= PTY_POLL_CYCLES) {
+            pumped_at = avr->cycle;
+            pump_link();
+        }
         if (flash_path && avr->cycle - paced_at >= PACE_EVERY_CYCLES) {
             paced_at = avr->cycle;
             boot_section_check();
@@ -596,10 +742,11 @@ int main(int argc, char **argv)
         if (++since_poll >= POLL_EVERY) {
             since_poll = 0;
             poll_control();
+            if (getppid() != parent) {
+                stop_requested = 1; /* orphaned: whoever started the board is gone */
+            }
         }
     }
-    /* No uart_pty_stop(): it can block joining its pty thread once a client has been
-     * connected; exiting the process closes the pty and ends that thread anyway. */
     if (control) {
         unlink(control);
     }

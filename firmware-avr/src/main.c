@@ -109,19 +109,21 @@ int main(void)
         if (adc_take_set(raw)) {
             on_set(raw);
         }
+        /* Every waiting byte, up to one reply per pass: one byte per pass let a stream at
+         * every set read requests at one byte per set (300 B/s) and overrun the ring. */
         uint8_t byte;
-        if (!uart_getc(&byte)) {
-            continue;
-        }
-        frame_event_t event = frame_rx_push(&rx, byte);
-        uint8_t n = 0;
-        if (event == FRAME_OK) {
-            n = handler_dispatch(&dev, rx_buf, frame_rx_payload_len(&rx), reply);
-        } else if (event != FRAME_NONE) {
-            n = handler_frame_error((uint8_t)event, reply);
-        }
-        if (n) {
-            send(reply, n);
+        while (uart_getc(&byte)) {
+            frame_event_t event = frame_rx_push(&rx, byte);
+            uint8_t n = 0;
+            if (event == FRAME_OK) {
+                n = handler_dispatch(&dev, rx_buf, frame_rx_payload_len(&rx), reply);
+            } else if (event != FRAME_NONE) {
+                n = handler_frame_error((uint8_t)event, reply);
+            }
+            if (n) {
+                send(reply, n);
+                break;
+            }
         }
     }
 }

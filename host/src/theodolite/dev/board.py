@@ -10,7 +10,9 @@ modulates at 500 Hz), ambient, noise, resets and cycle counts. The IR physics co
 from __future__ import annotations
 
 import math
+import os
 import selectors
+import shutil
 import socket
 import subprocess
 import tempfile
@@ -32,10 +34,37 @@ CONTROL_TIMEOUT_S = 5.0  # one control command and its reply
 VREF_MV = 5000.0  # the harness's AVcc; simavr converts with floor(mv * 1023 / VREF)
 ADC_SCALE = 1023
 CHANNELS = 8
+TEMP_PREFIX = "mona-board-"  # each board's temporary folder (EEPROM, control socket)
+OWNER_FILE = "owner.pid"  # in that folder: the process that created it
 
 
 class SimulatorError(TheodoliteError):
     """The virtual board could not start, died, or refused a control command."""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's process
+    return True
+
+
+def remove_orphaned_folders() -> list[Path]:
+    """Remove the temporary folders of boards whose owner died without cleaning up (killed
+    by SIGKILL: no Python cleanup runs; the harness itself exits once orphaned)."""
+    removed = []
+    for folder in Path(tempfile.gettempdir()).glob(TEMP_PREFIX + "*"):
+        try:
+            pid = int((folder / OWNER_FILE).read_text())
+        except (OSError, ValueError):
+            continue  # not a board's, or one being created right now
+        if not _alive(pid):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
 
 
 def counts_to_mv(counts) -> np.ndarray:
@@ -85,7 +114,9 @@ class VirtualBoard:
         self.robot_seed = robot_seed
         self.heterogeneity = heterogeneity
         self.port: str | None = None
-        self._tmp = tempfile.TemporaryDirectory(prefix="mona-board-")
+        remove_orphaned_folders()
+        self._tmp = tempfile.TemporaryDirectory(prefix=TEMP_PREFIX)
+        (Path(self._tmp.name) / OWNER_FILE).write_text(str(os.getpid()))
         self.eeprom = Path(eeprom) if eeprom is not None else Path(self._tmp.name) / "eeprom.bin"
         self.control_path = Path(self._tmp.name) / "control.sock"
         self._proc: subprocess.Popen | None = None
@@ -260,14 +291,26 @@ class VirtualBoard:
     def reset_after_cycles(self, cycles: int) -> None:
         self.command(f"reset-after-cycles {int(cycles)}")
 
+    def reset_cycles_after_next_write(self, cycles: int) -> None:
+        """Reset `cycles` MCU cycles after the next EEPROM byte write lands (0: right after
+        it): a power cut at a point of a commit that does not depend on host timing."""
+        self.command(f"reset-after-cycles {int(cycles)} next-write")
+
     def reset_after_eeprom_writes(self, writes: int) -> None:
         """Reset right after the n-th further EEPROM byte write (power loss in a commit)."""
         self.command(f"reset-after-writes {int(writes)}")
+
+    def cancel_resets(self) -> None:
+        """Forget every armed reset that has not happened (after a commit it missed)."""
+        self.command("reset-cancel")
 
     def cycles(self) -> int:
         return int(self.command("cycles"))
 
     def stats(self) -> dict[str, int]:
+        """conversions, sets, resets (asked for), eeprom_writes, cycles, boots (every start
+        at the reset vector), watchdog_resets (boots with WDRF set), rx_bytes, tx_bytes,
+        tx_dropped (output lost while the host did not read)."""
         return {k: int(v) for k, v in (kv.split("=") for kv in self.command("stats").split())}
 
     def eeprom_bytes(self) -> bytes:

@@ -1,0 +1,188 @@
+"""Reliability of the virtual Mona board: the small fixed-seed fuzz and power-cut campaigns, the
+model they check replies against, and the regressions of what the campaigns and the first
+probe found (docs/reliability.md)."""
+
+from __future__ import annotations
+
+import math
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from theodolite.bearing.client import MonaClient
+from theodolite.dev.reliability import mona_frames as mf
+from theodolite.dev.reliability import registry
+from theodolite.protocol import messages
+from theodolite.protocol.mona_spec import PROTOCOL
+from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
+
+ERR = PROTOCOL.enums["error"]
+
+
+def _campaign(name):
+    return {c.name: c for c in registry.campaigns()}[name]
+
+
+def _set_weights(seq, eta, lam, window=0):
+    return messages.encode(
+        PROTOCOL, "SET_WEIGHTS", "to_device", seq, eta=eta, lam=lam, window=window, robot_id=3
+    )
+
+
+# ------------------------------------------------------------------ the model (host only)
+
+
+@pytest.mark.host
+def test_every_valid_request_drawn_from_the_definition_decodes_and_is_expected_to_succeed():
+    rng = random.Random(5)
+    seen = set()
+    for _ in range(400):
+        payload = mf.valid_request(rng, allow_commit=True)
+        decoded = messages.decode(PROTOCOL, payload, "to_device")
+        seen.add(decoded.name)
+        assert mf.expect(payload, streaming=False).name == decoded.name
+    assert seen == set(mf.MODELLED) & {m.name for m in mf.ALL_REQUESTS}
+
+
+@pytest.mark.host
+@pytest.mark.parametrize(
+    ("eta0", "lam0", "window", "code"),
+    [
+        (math.nan, 2.5, 0, "NOT_FINITE"),  # NOT_FINITE outranks OUT_OF_RANGE
+        (2.5, 1.0, 9, "OUT_OF_RANGE"),  # values before the window
+        (mf.FLOAT_NEXT_ABOVE_2, 1.0, 0, "OUT_OF_RANGE"),
+        (-1e-30, 1.0, 0, "OUT_OF_RANGE"),
+        (1.0, 1.0, 2, "BAD_WINDOW"),
+        (-0.0, 2.0, 1, None),  # -0.0 counts as 0; 2 is in range
+    ],
+)
+def test_the_model_ranks_set_weights_refusals_as_the_firmware_documents(eta0, lam0, window, code):
+    payload = _set_weights(7, (eta0,) + (1.0,) * 7, (lam0,) + (1.0,) * 7, window)
+    e = mf.expect(payload, streaming=False)
+    if code is None:
+        assert e.name == "SET_WEIGHTS" and e.commits
+    else:
+        assert (e.name, e.code, e.request_type, e.commits) == ("ERROR", ERR[code], 0x08, False)
+    assert mf.expect(payload, streaming=True).code == ERR["BUSY"]
+
+
+@pytest.mark.host
+def test_every_mutation_and_flood_kind_is_drawn_and_no_fuzz_frame_uses_the_sentinel_seq():
+    rng = random.Random(2)
+    kinds = set()
+    for _ in range(600):
+        kind, data = mf.mutated_frame(rng) if rng.random() < 0.7 else mf.flood(rng)
+        kinds.add(kind)
+        for event in FrameDecoder(PROTOCOL.max_payload).feed(data):
+            if isinstance(event, bytes) and event[0] == 0x01:  # PING
+                assert event[1] != mf.SENTINEL_SEQ
+    assert kinds >= {"bit-flip", "truncate", "extend", "wrong-length", "bad-stuffing"}
+    assert kinds >= {"bad-crc", "unknown-type", "bad-field", "random", "oversized"}
+    assert kinds >= {"end-flood", "esc-flood", "end-esc", "valid-run"}
+
+
+@pytest.mark.host
+def test_frame_errors_are_expected_as_error_replies_of_request_type_0():
+    e = mf.expect(FrameError("BAD_STUFFING", 3), streaming=False)
+    assert (e.name, e.seq, e.request_type, e.code) == ("ERROR", 0, 0, ERR["BAD_STUFFING"])
+
+
+# ------------------------------------------------------------------ the campaigns, small
+
+
+@pytest.mark.avr
+def test_fuzz_campaign_small_finds_nothing(firmware_build):
+    result = _campaign("fuzz-firmware").run(3, "small")
+    assert result.failures == 0, result.failed
+    assert result.cases == 6 and result.figures["fuzz_frames"] >= 6 * mf_frames_per_burst()
+
+
+def mf_frames_per_burst() -> int:
+    from theodolite.dev.reliability.campaign_fuzz_firmware import FRAMES_PER_BURST
+
+    return FRAMES_PER_BURST
+
+
+@pytest.mark.avr
+def test_power_cut_campaign_small_leaves_old_or_new_weights(firmware_build):
+    result = _campaign("power-cuts").run(10, "small")
+    assert result.failures == 0, result.failed
+    assert result.figures["power_cuts"] == 6 and result.figures["torn"] == 0
+
+
+# ------------------------------------------------------------------ regressions
+
+
+@pytest.mark.avr
+@pytest.mark.parametrize("flood", [bytes([0xC0]) * 5000, bytes([0x41]) * 5000])
+def test_the_board_answers_after_5000_bytes_arrive_while_it_has_nothing_to_send(
+    virtual_board, flood
+):
+    """simavr 1.6's uart_pty went deaf for good after ~600 such bytes; the harness's own
+    bridge passes every byte on."""
+    before = virtual_board.stats()["rx_bytes"]
+    with MonaClient.open(virtual_board.port) as client:
+        client.transport.write_raw(flood)
+        client.ping()
+    assert virtual_board.stats()["rx_bytes"] - before >= len(flood)
+
+
+@pytest.mark.avr
+def test_a_stream_at_every_set_still_reads_requests_back_to_back(virtual_board):
+    """The main loop read one byte per pass, and a pass with a streamed frame lasts a set:
+    requests arrived at 300 B/s and overran the 128-byte ring. Now every waiting byte is
+    read, and five 80-byte requests in a row each get their reply."""
+    with MonaClient.open(virtual_board.port) as client:
+        client.start_stream(1)
+        frames = [encode_frame(_set_weights(40 + i, (1.0,) * 8, (1.0,) * 8)) for i in range(5)]
+        client.transport.write_raw(b"".join(frames))
+        replies = []
+        deadline = time.monotonic() + 10.0
+        while len(replies) < 5 and time.monotonic() < deadline:
+            reply = messages.decode(PROTOCOL, client.transport.receive(), "to_host")
+            if reply.name != "BEARING":
+                replies.append(reply)
+        client.stop_stream()
+    assert [(r.seq, r.fields["code"]) for r in replies] == [(40 + i, ERR["BUSY"]) for i in range(5)]
+
+
+@pytest.mark.avr
+def test_a_requested_reset_is_counted_as_asked_and_not_as_a_watchdog_reset(virtual_board):
+    virtual_board.reset()
+    with MonaClient.open(virtual_board.port) as client:
+        client.handshake()
+    stats = virtual_board.stats()
+    assert (stats["boots"], stats["resets"], stats["watchdog_resets"]) == (2, 1, 0)
+
+
+@pytest.mark.avr
+def test_sigkill_of_sim_board_stops_the_simulator_and_its_folder_is_removed(firmware_build):
+    from theodolite.dev.board import remove_orphaned_folders
+
+    cli = subprocess.Popen(
+        [sys.executable, "-m", "theodolite.cli", "sim", "board"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        assert cli.stdout.readline().startswith("port: ")
+        folder = Path(cli.stdout.readline().split(":", 1)[1].strip()).parent
+        children = Path(f"/proc/{cli.pid}/task/{cli.pid}/children").read_text().split()
+        simulator = Path(f"/proc/{children[0]}")
+    finally:
+        cli.send_signal(signal.SIGKILL)
+        cli.wait()
+    deadline = time.monotonic() + 10.0
+    while simulator.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)  # the harness notices its parent is gone and exits (init reaps it)
+    assert not simulator.exists()
+    # Nobody ran the CLI's cleanup; the next board's start (here, or any other on this
+    # machine, which may come first) removes the folder of an owner that is gone.
+    remove_orphaned_folders()
+    assert not folder.exists()
