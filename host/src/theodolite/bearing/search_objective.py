@@ -62,25 +62,31 @@ class SearchObjective:
     def __call__(self, params) -> np.ndarray:
         params = np.atleast_2d(params)
         coeff = self.coefficients(params)
-        starts = range(0, len(coeff), self._rows)
-        blocks = [coeff[i : i + self._rows] for i in starts]
-        if self._pool is not None and len(blocks) > 1:
-            sums = list(self._pool.map(self._block, blocks))
-        else:
-            sums = [self._block(block) for block in blocks]
-        j = np.concatenate(sums).astype(np.float64) * (model.RAD2_TO_DEG2 / self.size)
+        sums = np.empty(len(coeff), np.float32)
+        if self._pool is None or len(coeff) <= self._rows:
+            self._score(coeff, sums)
+        else:  # one contiguous share of whole blocks per thread
+            blocks = -(-len(coeff) // self._rows)
+            share = -(-blocks // self.threads) * self._rows
+            cuts = range(0, len(coeff), share)
+            parts = [(coeff[i : i + share], sums[i : i + share]) for i in cuts]
+            list(self._pool.map(self._score, *zip(*parts, strict=True)))
+        j = sums.astype(np.float64) * (model.RAD2_TO_DEG2 / self.size)
         dark = ~np.isfinite(j)
         if dark.any():
             j[dark] = self.exact(params[dark])
         return j
 
-    def _block(self, coeff: np.ndarray) -> np.ndarray:
+    def _score(self, coeff: np.ndarray, out: np.ndarray) -> None:
+        """Row sums of squared errors into out, block by block, in this thread's buffers."""
         buffers = getattr(self._local, "buffers", None)
         if buffers is None:  # one set per thread, reused: no allocation, no page faults
             buffers = self._local.buffers = np.empty((4, self._rows, self.size), np.float32)
-        y, x, *work = buffers[:, : len(coeff)]
-        np.matmul(coeff, self._num, out=y)
-        np.matmul(coeff, self._den, out=x)
         with np.errstate(invalid="ignore"):  # 0/0: NaN, scored again by the exact path
-            theta = fastatan.abs_atan2(y, x, (work[0], work[1]))
-        return np.einsum("ij,ij->i", theta, theta)
+            for i in range(0, len(coeff), self._rows):
+                block = coeff[i : i + self._rows]
+                y, x, *work = buffers[:, : len(block)]
+                np.matmul(block, self._num, out=y)
+                np.matmul(block, self._den, out=x)
+                theta = fastatan.abs_atan2(y, x, (work[0], work[1]))
+                out[i : i + len(block)] = np.einsum("ij,ij->i", theta, theta)
