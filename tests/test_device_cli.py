@@ -119,7 +119,7 @@ def test_sim_board_prints_its_port_first(firmware_build, tmp_path):
         first = proc.stdout.readline()
         assert first.startswith("port: /dev/pts/")
         with MonaClient.open(first.split()[1]) as client:
-            assert client.handshake().protocol_version == "1.0"
+            assert client.handshake().protocol_version == "2.0"
     finally:
         proc.terminate()
         proc.wait(timeout=10)

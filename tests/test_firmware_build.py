@@ -73,6 +73,8 @@ def test_bench_prints_its_summary_line(firmware_build):
     keys = [kv.split("=")[0] for kv in last.split()]
     assert keys == [
         "bearing_cycles",
+        "rotating_cycles",
+        "corrected_cycles",
         "float_cycles",
         "naive_cycles",
         "max_err_deg",
@@ -83,4 +85,5 @@ def test_bench_prints_its_summary_line(firmware_build):
     ]
     values = {kv.split("=")[0]: float(kv.split("=")[1]) for kv in last.split()}
     assert values["naive_cycles"] > values["float_cycles"] > values["bearing_cycles"] > 0
+    assert values["corrected_cycles"] > values["bearing_cycles"]
     assert 0 < values["achieved_hz"] <= values["adc_bound_hz"]

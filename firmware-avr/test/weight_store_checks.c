@@ -2,7 +2,8 @@
  * Host checks of the EEPROM weight store: blank EEPROM gives defaults, commits alternate
  * slots, the newest valid slot wins (with sequence wrap-around), a corrupted slot is ignored,
  * and a power loss after every possible number of byte writes of a commit leaves exactly the
- * old or the new weights. Prints "ok N checks" or the failures; exits 1 on failure.
+ * old or the new weights; the same for the correction record, and an image from before the
+ * correction boots with its weights and the correction off. Prints "ok N checks" or the failures; exits 1 on failure.
  */
 #include <stdio.h>
 #include <string.h>
@@ -144,8 +145,112 @@ static void torn_commit_leaves_old_or_new(int prior_commits)
     }
 }
 
+static bearing_correction_t corr_with(int8_t base)
+{
+    bearing_correction_t c;
+    bearing_correction_default(&c);
+    for (uint8_t i = 0; i < CORR_L_NODES; i++) {
+        c.h[i] = (int16_t)(20000 + 100 * base + i);
+    }
+    for (uint8_t i = 0; i < CORR_T_NODES; i++) {
+        c.g[i] = (int8_t)(base - (int8_t)i);
+        for (uint8_t j = 0; j < CORR_Y_NODES; j++) {
+            c.c[i][j] = (int8_t)(base + (int8_t)(i * 5 + j));
+        }
+    }
+    c.flags = CORR_FLAG_RANGE | CORR_FLAG_BEARING;
+    c.emitter_gain = (uint16_t)(16000 + base);
+    return c;
+}
+
+static int same_corr(const corr_state_t *a, const corr_state_t *b)
+{
+    return memcmp(&a->corr.h, &b->corr.h, sizeof a->corr.h) == 0 &&
+           memcmp(&a->corr.g, &b->corr.g, sizeof a->corr.g) == 0 &&
+           memcmp(&a->corr.c, &b->corr.c, sizeof a->corr.c) == 0 &&
+           a->corr.flags == b->corr.flags && a->corr.emitter_gain == b->corr.emitter_gain &&
+           a->seq == b->seq && a->status == b->status;
+}
+
+/* An image written before the correction existed: weights survive, correction defaults. */
+static void old_image_gets_correction_defaults(void)
+{
+    store_state_t st;
+    corr_state_t cs;
+    memset(ee, 0xFF, sizeof ee);
+    store_load(&ops, &st);
+    bearing_weights_t w = weights_with(4321);
+    store_commit(&ops, &st, &w, 5);
+    store_load(&ops, &st);
+    corr_store_load(&ops, &cs);
+    check(st.status == MONA_WEIGHT_STATUS_SLOT_A && st.weights.eta[0] == 4321,
+          "old image: weights survive", st.status);
+    check(cs.status == MONA_WEIGHT_STATUS_DEFAULTS && cs.corr.flags == 0 && cs.seq == 0,
+          "old image: correction off", cs.status);
+    memset(ee + CORR_SLOT_A, 0x00, CORR_RECORD_BYTES); /* zeros, not erased: still no record */
+    corr_store_load(&ops, &cs);
+    check(cs.status == MONA_WEIGHT_STATUS_DEFAULTS, "zeroed correction slot: defaults", cs.status);
+}
+
+static void correction_commits_leave_the_weights_alone(void)
+{
+    store_state_t st, booted;
+    corr_state_t cs, cb;
+    memset(ee, 0xFF, sizeof ee);
+    store_load(&ops, &st);
+    bearing_weights_t w = weights_with(555);
+    store_commit(&ops, &st, &w, 3);
+    corr_store_load(&ops, &cs);
+    for (int8_t n = 1; n <= 3; n++) {
+        bearing_correction_t c = corr_with(n);
+        check(corr_store_commit(&ops, &cs, &c) == MONA_ERROR_NONE, "correction commit", n);
+        corr_store_load(&ops, &cb);
+        check(same_corr(&cs, &cb) && cb.seq == (uint16_t)n, "reboot finds the correction", n);
+    }
+    store_load(&ops, &booted);
+    check(same_state(&st, &booted), "weights untouched by correction commits", booted.seq);
+    corr_store_load(&ops, &cb); /* seq 1 and 3 went to A, 2 to B */
+    check(cb.seq == 3 && cb.status == MONA_WEIGHT_STATUS_SLOT_A, "newest valid wins", cb.seq);
+    ee[CORR_SLOT_A + 40] ^= 0x10u; /* the newest corrupt: the older one */
+    corr_store_load(&ops, &cb);
+    check(cb.seq == 2 && cb.status == MONA_WEIGHT_STATUS_SLOT_B, "bad CRC falls back", cb.seq);
+}
+
+static void torn_correction_commit_leaves_old_or_new(int prior_commits)
+{
+    uint8_t base[EE_SIZE];
+    corr_state_t before, after, booted;
+    memset(ee, 0xFF, sizeof ee);
+    corr_store_load(&ops, &before);
+    for (int n = 0; n < prior_commits; n++) {
+        bearing_correction_t c = corr_with((int8_t)(10 + n));
+        corr_store_commit(&ops, &before, &c);
+    }
+    memcpy(base, ee, sizeof ee);
+    bearing_correction_t next = corr_with(99);
+    for (long k = 0; k <= CORR_RECORD_BYTES + 1; k++) {
+        memcpy(ee, base, sizeof ee);
+        after = before;
+        writes_left = k;
+        corr_store_commit(&ops, &after, &next);
+        writes_left = -1;
+        corr_store_load(&ops, &booted);
+        if (k >= CORR_RECORD_BYTES + 1) {
+            check(booted.seq == (uint16_t)(before.seq + 1u) && booted.corr.g[0] == 99,
+                  "complete correction commit is the new one", k);
+        } else {
+            check(same_corr(&booted, &before), "torn correction commit is the old one", k);
+        }
+    }
+}
+
 int main(void)
 {
+    old_image_gets_correction_defaults();
+    correction_commits_leave_the_weights_alone();
+    for (int prior = 0; prior <= 2; prior++) {
+        torn_correction_commit_leaves_old_or_new(prior);
+    }
     blank_eeprom_gives_defaults();
     commits_alternate_and_survive_reboot();
     sequence_wraps_around();

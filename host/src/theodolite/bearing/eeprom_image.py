@@ -10,6 +10,7 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
+from theodolite.bearing.correction import Correction
 from theodolite.bearing.kernel import WINDOW_CODES, weight_codes
 from theodolite.bearing.weights import WINDOWS, Weights
 from theodolite.errors import TheodoliteError
@@ -23,6 +24,12 @@ SLOTS = {"A": 0x000, "B": 0x040}
 RECORD = struct.Struct("<HBBHH8H8H")  # magic, layout, window, seq, robot_id, eta, lambda
 RECORD_BYTES = RECORD.size + 2  # + CRC-16/CCITT-FALSE of the rest
 HEX_LINE_BYTES = 16
+# The correction record (range model + bearing correction) beside the weights.
+CORR_MAGIC = 0x4D43
+CORR_LAYOUT = 1
+CORR_SLOTS = {"A": 0x080, "B": 0x100}
+CORR_RECORD = struct.Struct("<HBBHH9h9b45b")  # magic, layout, flags, seq, gain, H, G, C
+CORR_RECORD_BYTES = CORR_RECORD.size + 2
 
 
 class EepromImageError(TheodoliteError):
@@ -57,13 +64,35 @@ def decode_record(record: bytes) -> tuple[Weights, int] | None:
     return Weights(eta, lam, WINDOWS[window], robot_id), seq
 
 
-def image(weights: Weights, slot: str = "A", seq: int = 1) -> bytes:
-    """A whole erased EEPROM (0xFF) holding one record in `slot`."""
+def encode_correction(corr: Correction, seq: int = 1) -> bytes:
+    """The 82-byte record the firmware's corr_store_commit writes for this correction."""
+    body = CORR_RECORD.pack(
+        CORR_MAGIC,
+        CORR_LAYOUT,
+        corr.flags,
+        seq,
+        corr.gain_code(),
+        *corr.range_q11,
+        *corr.gain_q5,
+        *corr.bearing_steps,
+    )
+    return body + struct.pack("<H", crc16(body))
+
+
+def image(
+    weights: Weights, slot: str = "A", seq: int = 1, corr: Correction | None = None
+) -> bytes:
+    """A whole erased EEPROM (0xFF) holding one record in `slot` (and the correction's)."""
     if slot not in SLOTS:
         raise EepromImageError(f"slot {slot!r} is unknown: use A or B")
+    if not 0 <= seq <= 0xFFFF:
+        raise EepromImageError(f"sequence number {seq} must be 0..65535")
     data = bytearray(b"\xff" * EEPROM_BYTES)
     rec = encode_record(weights, seq)
     data[SLOTS[slot] : SLOTS[slot] + RECORD_BYTES] = rec
+    if corr is not None:
+        at = CORR_SLOTS[slot]
+        data[at : at + CORR_RECORD_BYTES] = encode_correction(corr, seq)
     return bytes(data)
 
 
@@ -93,10 +122,12 @@ def intel_hex(data: bytes) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_image(path, weights: Weights, slot: str = "A", seq: int = 1) -> str:
+def write_image(
+    path, weights: Weights, slot: str = "A", seq: int = 1, corr: Correction | None = None
+) -> str:
     """Write .eep/.hex (Intel HEX) or .bin (raw 4 KiB) atomically; returns the format used."""
     path = Path(path)
-    data = image(weights, slot, seq)
+    data = image(weights, slot, seq, corr)
     if path.suffix.lower() in (".eep", ".hex"):
         atomic_write_text(path, intel_hex(data))
         return "Intel HEX"

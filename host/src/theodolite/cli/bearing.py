@@ -561,8 +561,9 @@ def _emit(args) -> int:
 
 def _export(args) -> int:
     check_output_path(args.output, args.weights)
-    weights, _ = load_weights(args.weights)
-    fmt = eeprom_image.write_image(args.output, weights, args.slot, args.seq)
+    weights, meta = load_weights(args.weights)
+    corr = correction.from_meta(meta, str(args.weights))
+    fmt = eeprom_image.write_image(args.output, weights, args.slot, args.seq, corr)
     print(
         f"wrote {args.output} ({fmt}): slot {args.slot}, sequence {args.seq}; flash with "
         f"avrdude -p atmega2560 -c wiring -P PORT -U eeprom:w:{args.output}:i"
