@@ -41,6 +41,7 @@ SKIP_GROUPS = ("bench",)  # minutes per run even when refusing nothing; their op
 # sizes and flags checked by the benchmarks' own tests
 LONG = {  # commands that run until stopped or for minutes: refusal is all that is checked
     ("sim", "board"),
+    ("sim", "rig"),
     ("sim", "demo"),
     ("laser", "simulate"),
 }
@@ -68,6 +69,8 @@ ROLES: dict[tuple[str | None, str | None, str], str] = {
     ("sim", "board", "eeprom"): "eeprom",
     ("sim", "board", "flash"): "output",
     ("sim", "demo", "out"): "outdir",
+    ("sim", "rig", "orientation"): "xyz",
+    ("sim", "rig", "path"): "opaque",  # a receiver path file: only the rig's own tests know it
     ("examples", "list", "copy"): "outdir",
 }
 INPUT_ROLES = ("dataset", "weights", "setup", "points", "room", "log", "eeprom")
@@ -544,7 +547,9 @@ def run_case(bad: Bad, seed: int) -> Outcome:
 
 
 def _judge(o: Outcome, bad: Bad, long: bool, before, after, argv) -> None:
-    err_lines = [ln for ln in o.stderr.splitlines() if ln.startswith("error:")]
+    err_lines = [  # ours, or argparse's "usage: ..." then "theodolite ...: error: ..."
+        ln for ln in o.stderr.splitlines() if ln.startswith("error:") or ": error: " in ln
+    ]
     if "Traceback" in o.stderr:
         last = o.stderr.strip().splitlines()[-1]
         o.problems.append(f"traceback: {last}")
