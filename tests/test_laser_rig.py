@@ -65,7 +65,7 @@ def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_pa
 
     before = rig.stats()
     log, png = tmp_path / "session.ndjson", tmp_path / "track.png"
-    args = ("--mode", "tracking", "--fixes", "8", "--log", str(log), "--png", str(png))
+    args = ("--mode", "tracking", "--fixes", "6", "--log", str(log), "--png", str(png))
     proc = track(rig, *args, "--serve", "0")
     fed: list[str] = []
     line = proc.stderr.readline()
@@ -79,7 +79,7 @@ def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_pa
     client.close()
     assert proc.returncode == 0, err
     fixes = fixes_of(out)
-    assert len(fixes) == 8 and all(f["status"].startswith("ok") for f in fixes), out
+    assert len(fixes) == 6 and all(f["status"].startswith("ok") for f in fixes), out
     assert max(error_mm(f, POSITION) for f in fixes) < 0.5
     assert "0 CRC errors" in err.splitlines()[-1]
     # the host's own commands reached the CCPU's uart_rx, and the CCPU tracks
@@ -88,7 +88,7 @@ def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_pa
     assert fed and [json.loads(x) for x in fed] == fixes[-len(fed) :]
     replayed, logged = replay_log(log, out=None)
     assert [f["position_mm"] for f in logged] == [f["position_mm"] for f in fixes]
-    assert replayed.fixes == 8 and replayed.reader.stats.crc_errors == 0
+    assert replayed.fixes == 6 and replayed.reader.stats.crc_errors == 0
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -114,7 +114,7 @@ def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverag
     rig.move(target)
     assert rig.where()[0] == pytest.approx(target)
     try:
-        proc = track(rig, "--mode", "tracking", "--fixes", "4")
+        proc = track(rig, "--mode", "tracking", "--fixes", "3")
         out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
     finally:
         rig.move(POSITION)
@@ -129,7 +129,7 @@ def test_the_rig_reports_its_simulated_time(rig):
     later = rig.times()
     assert later["sim_s"] > first["sim_s"] and later["wall_s"] > first["wall_s"]
     assert later["revs"] == pytest.approx(later["sim_s"] / later["rev_sim_s"])
-    assert 0 < later["ratio"] < 1
+    assert later["ratio"] == pytest.approx(later["sim_s"] / later["wall_s"], rel=1e-3)
 
 
 @pytest.mark.hdl

@@ -49,6 +49,22 @@ def _laser(args) -> int:
     return laser.run(args.quick)
 
 
+def _rig(args) -> int:
+    from theodolite.cli.laser import parse_position
+    from theodolite.dev.bench import rig
+
+    if args.fixes < 2 or args.lines < 64:
+        raise TheodoliteError("--fixes must be >= 2 and --lines >= 64")
+    return rig.run(
+        rig.RigBench(
+            fixes=args.fixes,
+            lines=args.lines,
+            position_mm=parse_position(args.position),
+            noise=args.noise,
+        )
+    )
+
+
 def register(subparsers) -> None:
     p = add_command(
         subparsers,
@@ -110,3 +126,23 @@ def register(subparsers) -> None:
     )
     p.add_argument("--quick", action="store_true", help="smaller runs (for a smoke test)")
     p.set_defaults(handler=_laser)
+
+    p = add_command(
+        subparsers,
+        "rig",
+        help="laser track --port against the live virtual rig: tracking fixes, sim/wall ratio",
+        description=(
+            "Start the live virtual rig (theodolite sim rig) and run `theodolite laser track "
+            "--port PTY --mode tracking` against it as against an FPGA board; print the run of "
+            "consecutive fixes made while the CCPU tracked, revolutions per fix in simulated "
+            "time, the SET_WINDOW commands the host sent, CRC errors and the simulated-to-wall "
+            "time ratio. The last line is one JSON object with the numbers."
+        ),
+    )
+    p.add_argument("--fixes", type=int, default=50, help="consecutive tracking fixes wanted")
+    p.add_argument(
+        "--lines", type=int, default=1024, help="encoder lines of the rig (4 x lines counts/rev)"
+    )
+    p.add_argument("--position", default="1000,100,-50", help="receiver X,Y,Z in mm")
+    p.add_argument("--noise", choices=("none", "typical"), default="typical")
+    p.set_defaults(handler=_rig)

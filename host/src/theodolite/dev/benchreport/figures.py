@@ -254,9 +254,37 @@ LASER = [
     ),
 ]
 
+RIG = [
+    Figure(
+        "consecutive_tracking_fixes",
+        "laser track --port vs the live rig: consecutive fixes, CCPU tracking",
+        "fixes",
+        (">=", 50),
+        lambda f: f"{f['counts_per_rev']} counts/rev, noise {f['noise']}",
+    ),
+    Figure(
+        "revs_per_fix_tracking_mean",
+        "  revolutions per fix (simulated time), mean",
+        "rev",
+        ("<=", 1.2),
+        "target 1.0-1.2; thesis about 4.5 per fix",
+    ),
+    Figure("revs_per_fix_tracking_max", "  revolutions per fix, max", "rev"),
+    Figure("set_window_sent", "  SET_WINDOW commands sent by the host", ""),
+    Figure("crc_errors", "  CRC errors", "", ("<=", 0)),
+    Figure("sim_to_wall_ratio", "live rig: simulated s per wall s", ""),
+    Figure("sim_revs_per_wall_s", "live rig: simulated revolutions per wall s", "rev/s"),
+]
+
 
 def figures_for(suite: str, values: dict) -> list[Figure]:
-    table = {"firmware": FIRMWARE, "calibration": CALIBRATION, "ccpu": CCPU, "laser": LASER}
+    table = {
+        "firmware": FIRMWARE,
+        "calibration": CALIBRATION,
+        "ccpu": CCPU,
+        "laser": LASER,
+        "rig": RIG,
+    }
     figs = list(table[suite])
     if suite == "calibration":
         figs += _quality(values)

@@ -58,6 +58,13 @@ SUITES = [
         ["--quick"],
         900,
     ),
+    Suite(
+        "rig",
+        "live virtual laser rig",
+        [PY, "-m", "theodolite.cli", "bench", "rig"],
+        ["--fixes", "5"],
+        3600,
+    ),
 ]
 
 
