@@ -80,7 +80,7 @@ def test_every_mutation_and_flood_kind_is_drawn_and_no_fuzz_frame_uses_the_senti
         kinds.add(kind)
         for event in FrameDecoder(PROTOCOL.max_payload).feed(data):
             if isinstance(event, bytes) and event[0] == 0x01:  # PING
-                assert event[1] != mf.SENTINEL_SEQ
+                assert event[1] not in mf.SENTINEL_SEQS
     assert kinds >= {"bit-flip", "truncate", "extend", "wrong-length", "bad-stuffing"}
     assert kinds >= {"bad-crc", "unknown-type", "bad-field", "random", "oversized"}
     assert kinds >= {"end-flood", "esc-flood", "end-esc", "valid-run"}

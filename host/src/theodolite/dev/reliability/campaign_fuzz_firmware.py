@@ -29,12 +29,15 @@ from pathlib import Path
 from theodolite.dev.reliability import mona_frames as mf
 from theodolite.dev.reliability import workers
 from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, campaign
+from theodolite.errors import TheodoliteError
 from theodolite.protocol import messages
 from theodolite.protocol.mona_spec import PROTOCOL
 from theodolite.protocol.slip import FrameDecoder, FrameError
 from theodolite.transport import SerialPort, TransportError
 
 FRAMES_PER_BURST = 50
+# What a burst can find, in the order the table counts them.
+PROBLEMS = ("crash", "hang", "unrequested reset", "EEPROM changed", "wrong reply")
 FULL_BURSTS = 2100  # >= 100,000 frames
 SMALL_BURSTS = 6
 COMMIT_SHARE = 0.01  # of paced items: a valid SET_WEIGHTS (each commit is ~150 ms of AVR time)
@@ -62,6 +65,11 @@ class Session:
         self.replies = FrameDecoder(PROTOCOL.max_payload)
         self.stats = self.board.stats()
         self.eeprom_hash = self.hash()
+        self.bursts = 0
+
+    @property
+    def sentinel_seq(self) -> int:
+        return mf.SENTINEL_SEQS[self.bursts % len(mf.SENTINEL_SEQS)]
 
     def hash(self) -> str:
         return hashlib.sha256(self.eeprom.read_bytes()).hexdigest()
@@ -78,7 +86,7 @@ class Burst:
     items: list[tuple[str, bytes]] = field(default_factory=list)
     frames: int = 0  # frames the firmware's decoder sees (the model's events)
     may_commit: bool = False
-    problems: list[str] = field(default_factory=list)
+    problems: list[tuple[str, str]] = field(default_factory=list)  # (PROBLEMS entry, what)
     latency_s: float = 0.0  # from the last byte written to the sentinel's PING reply
 
     def input_hex(self) -> str:
@@ -115,33 +123,36 @@ def _read_replies(
     got: list[messages.Decoded] = []
 
     def done() -> bool:
-        return _sentinel_answered(got) if want is None else len(got) >= want
+        return _sentinel_answered(s, got) if want is None else len(got) >= want
 
     while time.monotonic() < deadline and not done():
         chunk = s.port.read()
         for event in s.replies.feed(chunk):
             if isinstance(event, FrameError):
-                burst.problems.append(f"the board sent a corrupted frame ({event.code})")
+                burst.problems.append(
+                    ("wrong reply", f"the board sent a corrupted frame ({event.code})")
+                )
                 continue
             try:
                 reply = messages.decode(PROTOCOL, event, "to_host")
             except messages.MessageError as exc:
-                burst.problems.append(f"undecodable reply {event.hex()}: {exc}")
+                burst.problems.append(("wrong reply", f"undecodable reply {event.hex()}: {exc}"))
                 continue
             if reply.name == "ERROR" and reply.fields["code"] not in mf.ERROR.values():
-                burst.problems.append(f"ERROR with unknown code {reply.fields['code']}")
-            if reply.name != "BEARING":
+                burst.problems.append(("wrong reply", f"ERROR code {reply.fields['code']}"))
+            stale = reply.seq in mf.SENTINEL_SEQS and reply.seq != s.sentinel_seq
+            if reply.name != "BEARING" and not (stale and reply.name in ("STREAM", "PING")):
                 got.append(reply)
     return got
 
 
-def _sentinel_answered(got: list[messages.Decoded]) -> bool:
-    return any(r.name == "PING" and r.seq == mf.SENTINEL_SEQ for r in got)
+def _sentinel_answered(s: Session, got: list[messages.Decoded]) -> bool:
+    return any(r.name == "PING" and r.seq == s.sentinel_seq for r in got)
 
 
 def _run_paced(s: Session, burst: Burst) -> None:
     streaming = False
-    for kind, data in burst.items + [("sentinel", mf.sentinel())]:
+    for kind, data in burst.items + [("sentinel", mf.sentinel(s.sentinel_seq))]:
         expected = []
         for event in s.model.feed(data):
             expected.append(mf.expect(event, streaming))
@@ -153,16 +164,23 @@ def _run_paced(s: Session, burst: Burst) -> None:
         if kind == "sentinel":
             burst.latency_s = time.monotonic() - start
         if len(got) < len(expected):
+            what = "hang" if kind == "sentinel" else "wrong reply"
             burst.problems.append(
-                f"{kind} {data.hex()}: {len(got)} of {len(expected)} replies within "
-                f"{REPLY_TIMEOUT_S} s (expected {', '.join(map(str, expected))})"
+                (
+                    what,
+                    f"{kind} {data.hex()}: {len(got)} of {len(expected)} replies within "
+                    f"{REPLY_TIMEOUT_S} s (expected {', '.join(map(str, expected))})",
+                )
             )
             return
         for e, r in zip(expected, got, strict=False):
             if not e.matches(r):
-                burst.problems.append(f"{kind} {data.hex()}: expected {e}, got {r.name} {r.fields}")
+                burst.problems.append(
+                    ("wrong reply", f"{kind} {data.hex()}: expected {e}, got {r.name} {r.fields}")
+                )
         if len(got) > len(expected):
-            burst.problems.append(f"{kind} {data.hex()}: {len(got) - len(expected)} extra replies")
+            extra = len(got) - len(expected)
+            burst.problems.append(("wrong reply", f"{kind} {data.hex()}: {extra} extra replies"))
 
 
 def _run_flood(s: Session, burst: Burst) -> None:
@@ -170,14 +188,14 @@ def _run_flood(s: Session, burst: Burst) -> None:
     for event in s.model.feed(data):
         e = mf.expect(event, False)
         burst.may_commit |= e.commits or e.unmodelled
-    list(s.model.feed(mf.sentinel()))
-    data += mf.sentinel()
+    list(s.model.feed(mf.sentinel(s.sentinel_seq)))
+    data += mf.sentinel(s.sentinel_seq)
     delivered = s.board.stats()["rx_bytes"] + len(data)  # once the UART has taken it all
     writer = threading.Thread(target=s.port.write, args=(data,), daemon=True)
     writer.start()
     deadline = time.monotonic() + 20.0 + 3 * len(data) / LINE_BYTES_PER_S
     got: list[messages.Decoded] = []
-    while not _sentinel_answered(got) and time.monotonic() < deadline:
+    while not _sentinel_answered(s, got) and time.monotonic() < deadline:
         got += _read_replies(s, burst, time.monotonic() + POLL_S)
         if not writer.is_alive() and s.board.stats()["rx_bytes"] >= delivered:
             got += _read_replies(s, burst, time.monotonic() + DRAIN_S)
@@ -185,58 +203,66 @@ def _run_flood(s: Session, burst: Burst) -> None:
     writer.join(timeout=5.0)
     end = time.monotonic()
     for _ in range(SENTINEL_TRIES - 1):  # the ring may have dropped part of the sentinel
-        if _sentinel_answered(got):
+        if _sentinel_answered(s, got):
             break
-        s.port.write(mf.sentinel())
+        s.port.write(mf.sentinel(s.sentinel_seq))
         got += _read_replies(s, burst, time.monotonic() + REPLY_TIMEOUT_S)
     burst.latency_s = time.monotonic() - end
-    if not _sentinel_answered(got):
-        burst.problems.append(f"no PING reply after the burst (tried {SENTINEL_TRIES} times)")
+    if not _sentinel_answered(s, got):
+        burst.problems.append(("hang", f"no PING reply after the burst ({SENTINEL_TRIES} tries)"))
 
 
 def run_burst(s: Session, burst: Burst) -> None:
     """Send the burst, then check liveness, resets and the EEPROM."""
+    s.bursts += 1
     try:
         (_run_paced if burst.paced else _run_flood)(s, burst)
     except TransportError as exc:
-        burst.problems.append(f"the pty failed: {exc}")
+        burst.problems.append(("hang", f"the pty failed: {exc}"))
     if not s.board.alive():
-        burst.problems.append(f"the simulator died: {s.board.log().strip()[-300:]}")
+        burst.problems.append(("crash", f"the simulator died: {s.board.log().strip()[-300:]}"))
         return
     stats = s.board.stats()
     boots = stats["boots"] - s.stats["boots"]
     asked = stats["resets"] - s.stats["resets"]
     watchdog = stats["watchdog_resets"] - s.stats["watchdog_resets"]
     if boots != asked or watchdog:
-        burst.problems.append(f"{boots - asked} unrequested resets ({watchdog} by the watchdog)")
+        burst.problems.append(
+            ("unrequested reset", f"{boots - asked} starts nobody asked for ({watchdog} watchdog)")
+        )
     s.stats = stats
     digest = s.hash()
     if digest != s.eeprom_hash and not burst.may_commit:
-        burst.problems.append("the EEPROM changed without a valid SET_WEIGHTS")
+        burst.problems.append(("EEPROM changed", "the EEPROM changed without a valid SET_WEIGHTS"))
     s.eeprom_hash = digest
 
 
 def task(seeds: list[int]) -> CampaignResult:
     result = CampaignResult()
-    frames = resets = 0
+    frames = 0
+    found = dict.fromkeys(PROBLEMS, 0)
     session = workers.worker_board(BOARD_KEY, Session)
     for seed in seeds:
         burst = make_burst(random.Random(seed))
-        run_burst(session, burst)
+        try:
+            run_burst(session, burst)
+        except TheodoliteError as exc:  # the control socket died with the simulator
+            burst.problems.append(("crash", str(exc)))
         frames += burst.frames
         mode = "paced" if burst.paced else "flood"
         if burst.problems:
-            detail = f"{mode}: {burst.problems[0]}"
-            result.record(Case(seed, burst.input_hex(), detail), failed=True)
+            for what in {what for what, _ in burst.problems}:
+                found[what] += 1
+            what, text = burst.problems[0]
+            result.record(Case(seed, burst.input_hex(), f"{mode}: {what}: {text}"), failed=True)
             session = workers.replace_board(BOARD_KEY, Session)
-            resets += 1
         else:
             detail = f"{mode}: PING answered {burst.latency_s:.2f} s after the burst"
             result.record(
                 Case(seed, burst.input_hex(), detail), failed=False, score=burst.latency_s
             )
     result.figures["fuzz_frames"] = frames
-    result.rows.append(("board restarts", str(resets)))
+    result.rows += [(f"bursts with: {what}", str(n)) for what, n in found.items()]
     return result
 
 
@@ -245,6 +271,8 @@ def run(seed: int, scale: Scale) -> CampaignResult:
     seeds = CampaignResult.case_seeds(seed, scale, full=FULL_BURSTS, small=SMALL_BURSTS)
     count = workers.WORKERS if scale == "full" else 1
     result = workers.run(task, seeds, "fuzz bursts", workers=count)
-    restarts = sum(int(v) for k, v in result.rows if k == "board restarts")
-    result.rows = [("board restarts after a failure", str(restarts))]
+    totals: dict[str, int] = {}
+    for k, v in result.rows:
+        totals[k] = totals.get(k, 0) + int(v)
+    result.rows = [(k, f"{v:,}") for k, v in totals.items()]
     return result

@@ -44,7 +44,9 @@ REFUSALS = frozenset(
 READ_RAW_MAX_SETS = 16
 WEIGHT_MAX = 2.0
 STREAM_SETS_MAX = 40  # valid STREAM dividers drawn up to this, so a stream stays a trickle
-SENTINEL_SEQ = 0xA5  # the end-of-burst PING; fuzz frames never use it
+# The end-of-burst STREAM 0 and PING use these sequence numbers in turn, and fuzz frames never
+# do: a late reply to an earlier burst's sentinel is told from the current one.
+SENTINEL_SEQS = range(0xA0, 0xA8)
 FLOAT_NEXT_ABOVE_2 = struct.unpack("<f", struct.pack("<I", 0x40000001))[0]
 BAD_FLOATS = (
     math.nan,
@@ -63,7 +65,7 @@ EDGE_FLOATS = (0.0, -0.0, 2.0, 2.0 - 2.0**-14, 1e-40, 2.0**-15, 1.0)
 
 def _seq(rng: random.Random) -> int:
     seq = rng.randrange(256)
-    return seq if seq != SENTINEL_SEQ else 0
+    return seq if seq not in SENTINEL_SEQS else 0
 
 
 def _int_range(f: Field) -> tuple[int, int]:
@@ -201,7 +203,7 @@ def flood(rng: random.Random) -> tuple[str, bytes]:
     return kind, b"".join(frames)
 
 
-def sentinel(seq: int = SENTINEL_SEQ) -> bytes:
+def sentinel(seq: int) -> bytes:
     """STREAM 0 (stop any stream the burst started), then the PING that ends every burst."""
     stop = messages.encode(PROTOCOL, "STREAM", "to_device", seq, sets=0)
     return encode_frame(stop) + encode_frame(messages.encode(PROTOCOL, "PING", "to_device", seq))
