@@ -102,25 +102,6 @@ int16_t bearing_atan2(int32_t y, int32_t x)
  * the vector's angle rounded to a multiple of 45 deg, found by comparing |y| / |x| against
  * tan 22.5 ~ 106/256 and tan 67.5 deg.
  */
-static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
-{
-    int16_t p = (int16_t)(s[1] - s[5]); /* IR2 (45) against IR6 (-135) */
-    int16_t q = (int16_t)(s[7] - s[3]); /* IR8 (-45) against IR4 (135) */
-    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + (((int32_t)(p + q) * 181) >> 8));
-    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + (((int32_t)(p - q) * 181) >> 8));
-    int32_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y;
-    if (ay * 256 < ax * 106) {
-        return x < 0 ? 4 : 0;
-    }
-    if (ax * 256 < ay * 106) {
-        return y < 0 ? 6 : 2;
-    }
-    if (y >= 0) {
-        return x >= 0 ? 1 : 3;
-    }
-    return x >= 0 ? 7 : 5;
-}
-
 /* acc += a * b for a signed and b unsigned 16-bit: four hardware multiplies on the AVR
  * (libgcc's __usmulhisi3 costs about twice as much); exact, so the host C gives the same bits. */
 static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, uint16_t b)
@@ -150,6 +131,58 @@ static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, u
 #else
     *acc += (int32_t)a * b;
 #endif
+}
+
+/* a * b for a signed 16-bit and b unsigned 8-bit: two hardware multiplies on the AVR. */
+static inline __attribute__((always_inline)) int32_t mul_s16_u8(int16_t a, uint8_t b)
+{
+#ifdef __AVR__
+    int32_t r;
+    __asm__("mul   %A1, %2\n\t"
+            "movw  %A0, r0\n\t"
+            "mulsu %B1, %2\n\t"
+            "mov   %C0, r1\n\t"
+            "mov   %D0, r1\n\t"
+            "lsl   %D0\n\t"
+            "sbc   %D0, %D0\n\t" /* the high product's sign, extended */
+            "add   %B0, r0\n\t"
+            "clr   __zero_reg__\n\t"
+            "adc   %C0, __zero_reg__\n\t"
+            "adc   %D0, __zero_reg__"
+            : "=&r"(r)
+            : "a"(a), "a"(b));
+    return r;
+#else
+    return (int32_t)a * b;
+#endif
+}
+
+/* a * b for a signed and b unsigned 16-bit, exact (the kernel's hardware multiply). */
+static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t b)
+{
+    int32_t acc = 0;
+    mac(&acc, a, b);
+    return acc;
+}
+
+static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
+{
+    int16_t p = (int16_t)(s[1] - s[5]); /* IR2 (45) against IR6 (-135) */
+    int16_t q = (int16_t)(s[7] - s[3]); /* IR8 (-45) against IR4 (135) */
+    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + (int16_t)(mul_s16_u8((int16_t)(p + q), 181) >> 8));
+    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + (int16_t)(mul_s16_u8((int16_t)(p - q), 181) >> 8));
+    int16_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y; /* |x|, |y| < 2^14 */
+    int32_t ax106 = mul_s16_u8(ax, 106), ay106 = mul_s16_u8(ay, 106);
+    if (((int32_t)ay << 8) < ax106) {
+        return x < 0 ? 4 : 0;
+    }
+    if (((int32_t)ax << 8) < ay106) {
+        return y < 0 ? 6 : 2;
+    }
+    if (y >= 0) {
+        return x >= 0 ? 1 : 3;
+    }
+    return x >= 0 ? 7 : 5;
 }
 
 /* The weighted sums over the window centred on sensor c . */
@@ -224,7 +257,7 @@ uint16_t bearing_log2_q8(uint16_t v)
         n--;
     }
     uint16_t m = v - 0x8000u;
-    uint8_t i = (uint8_t)(m >> 11), f = (uint8_t)(m >> 3);
+    uint8_t i = (uint8_t)((uint8_t)(m >> 8) >> 3), f = (uint8_t)(m >> 3);
     uint16_t t = TABLE_U16(log2_table, i);
     uint8_t step = (uint8_t)(TABLE_U16(log2_table, i + 1) - t);
     return (uint16_t)((uint16_t)n << 8) + t + (uint16_t)(((uint16_t)step * f) >> 8);
@@ -252,14 +285,6 @@ static inline __attribute__((always_inline)) node_t node_at(int16_t p, uint8_t l
     return n;
 }
 
-/* a * b for a signed and b unsigned 16-bit, exact (the kernel's hardware multiply). */
-static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t b)
-{
-    int32_t acc = 0;
-    mac(&acc, a, b);
-    return acc;
-}
-
 void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
 {
     out->range = 0;
@@ -276,10 +301,11 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
     /* theta nodes 7.5 deg = 65536 / 48 bam16 apart: node units are bam16 x 48 / 256, i.e.
      * floor(3 bam16 / 16); -30 deg is 4 nodes below 0 */
     int32_t a3 = (int32_t)out->angle + ((int32_t)out->angle << 1);
-    node_t t = node_at((int16_t)((a3 >> 4) + (4 << 8)), CORR_T_NODES - 1);
+    int16_t a3_16 = (int16_t)((int16_t)(a3 >> 8) << 4) + (uint8_t)((uint8_t)a3 >> 4); /* a3 >> 4 */
+    node_t t = node_at((int16_t)(a3_16 + (4 << 8)), CORR_T_NODES - 1);
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
     int16_t h0 = k->h[l.i]; /* 0..32767, so the difference fits int16 */
-    int32_t y = h0 + (mul_su((int16_t)(k->h[l.i + 1] - h0), l.f) >> 8);
+    int32_t y = h0 + (int16_t)(mul_su((int16_t)(k->h[l.i + 1] - h0), l.f) >> 8);
     y += (int16_t)(k->g[t.i] * (int16_t)(256 - t.f) + k->g[t.i + 1] * (int16_t)t.f) >> 2;
     if (y < 0) {
         y = 0;
@@ -287,11 +313,11 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
         y = 32767;
     }
     /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
-    uint8_t n = (uint8_t)((uint16_t)y >> 11);
-    uint16_t fr = (uint16_t)y & 2047u;
-    uint8_t i = (uint8_t)(fr >> 7), f = (uint8_t)((fr & 127u) << 1);
+    uint8_t n = (uint8_t)((uint8_t)((uint16_t)y >> 8) >> 3);
+    uint16_t fr2 = (uint16_t)(((uint16_t)y & 2047u) << 1); /* segment in the high byte */
+    uint8_t i = (uint8_t)(fr2 >> 8), f = (uint8_t)fr2;
     uint16_t e = TABLE_U16(exp2_table, i);
-    e += (uint16_t)(mul_su((int16_t)(TABLE_U16(exp2_table, i + 1) - e), f) >> 8);
+    e += (uint16_t)(mul_s16_u8((int16_t)(TABLE_U16(exp2_table, i + 1) - e), f) >> 8);
     uint32_t r;
     if (n >= 14) {
         r = (uint32_t)e << (n - 14);
@@ -299,7 +325,7 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
             r = 0xFFFFu;
         }
     } else {
-        r = (uint16_t)(e + (uint16_t)(1u << (13 - n))) >> (14 - n);
+        r = (uint16_t)((e >> (13 - n)) + 1u) >> 1; /* (e + 2^(13-n)) >> (14-n) */
     }
     out->range = (uint16_t)r;
     if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
@@ -317,6 +343,7 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
         int16_t a = (int16_t)(c0[v.i] * gt + c1[v.i] * ft);
         int16_t b = (int16_t)(c0[v.i + 1] * gt + c1[v.i + 1] * ft);
         int32_t sum = mul_su(a, (uint16_t)(256 - v.f)) + mul_su(b, v.f);
-        out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)((sum + 512) >> 10));
+        int16_t delta = (int16_t)((sum + 512) >> 8) >> 2; /* (sum + 512) >> 10 */
+        out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)delta);
     }
 }
