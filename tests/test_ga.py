@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from theodolite.bearing import ga, model
+from theodolite.bearing.search_objective import SearchObjective
 
 pytestmark = pytest.mark.host
 
@@ -87,7 +88,7 @@ def test_ga_on_the_bearing_objective_beats_eq_1():
     rng = np.random.default_rng(3)
     s = rng.uniform(0, 600, size=(200, 8))
     angles = model.bearing_deg(s, eta=[1.5, 0.6, 0.2, 0.2, 1.0])
-    objective = model.Objective(angles, s, "eta")
+    objective = SearchObjective(angles, s, "eta")
     res = ga.run(objective, 5, ga.GAConfig(generations=15, repetitions=3), seed=0)
     assert res.best_j < 0.25 * float(model.fitness_j(angles, s))
 

@@ -9,16 +9,17 @@ only |atan2| is computed, without branches:
     |atan2(y, x)| = pi/2 - sign(x) (pi/4 + atan(u))    (x < 0 mirrors it about pi/2)
 
 atan(u) is the degree-13 odd minimax polynomial u Q(u^2) on [-1, 1] (absolute error 2.5e-7
-rad; 3.3e-7 evaluated in float32, 4e-7 for the whole |atan2| in tests/test_fastatan.py). No
-ratio y / x is formed, so huge ratios and zeros are exact cases, not overflows. Only
-y = x = 0 has no answer: it gives NaN, which the caller must handle.
+rad, 3.3e-7 evaluated in float32); the whole |atan2| is within 6e-7 rad, rounding near pi
+included (tests/test_fast_search.py checks 1e-6). No ratio y / x is formed, so huge ratios
+and zeros are ordinary inputs, not overflows. Only y = x = 0 has no answer: it gives NaN,
+which the caller must handle.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-# Remez fit of atan(u) / u on [0, 1] in u^2, coefficients rounded to float32.
+# Remez fit of atan(u) on [0, 1] as u Q(u^2), the absolute error levelled; float32 coefficients.
 ATAN_COEFFS = tuple(
     np.float32(c)
     for c in (
