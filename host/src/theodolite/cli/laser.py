@@ -507,8 +507,10 @@ def _open_pipeline(args, setup, source: str, stack):
         setup, outputs, source, stack, out=sys.stdout, estimator=_estimator(args)
     )
     if pipeline.server is not None:
-        host, number = pipeline.server.address
+        server = pipeline.server
+        host, number = server.address
         print(f"serving fixes on {host}:{number}", file=sys.stderr)
+        stack.callback(lambda: print(server.summary(), file=sys.stderr))  # before it closes
     return pipeline
 
 

@@ -94,6 +94,22 @@ class FixServer:
         with self._lock:
             return len(self._clients)
 
+    @property
+    def alive(self) -> bool:
+        """The server thread is running (it must until close())."""
+        return self._thread.is_alive()
+
+    def queued_lines(self) -> int:
+        """Lines waiting for clients, all clients together (bounded by the backlog)."""
+        with self._lock:
+            return sum(len(c.lines) + c.pending.count(b"\n") for c in self._clients.values())
+
+    def __enter__(self) -> FixServer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def summary(self) -> str:
         """One line for the end of a session."""
         return (
