@@ -63,8 +63,16 @@ def test_quick_bearing_demo_writes_tables_and_plots(firmware_build, tmp_path):
         for m in moves:
             assert m["alpha_deg"] == pytest.approx(abs(m["lambda"] * m["psi_deg"] - m["psi_deg"]))
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert [s["status"] for s in summary["steps"]] == ["ok"] * 7
+    assert [s["status"] for s in summary["steps"]] == ["ok"] * 8
     assert summary["headline"]["persisted_after_reset"] is True
+    assert summary["headline"]["corrected_ratio"] > 0
+    corrected = json.loads((bearing / "tables_4_6_10_corrected.json").read_text())
+    assert corrected["agreement"]["host_vs_board_max_deg"] == 0.0  # bit-exact on board
+    assert corrected["agreement"]["range_host_vs_board_max_01mm"] == 0
+    assert corrected["agreement"]["range_status_agree"] is True
+    ranges = json.loads((bearing / "range_by_distance.json").read_text())
+    assert set(ranges) == {"6.5", "12.5", "all"}
+    assert "range_rel_rms" in ranges["all"] and "range_flagged_share" in ranges["6.5"]
     for name in ("dataset_paper.csv", "eeprom.bin", "calibration.md", "tables_4_6_10.md"):
         assert (bearing / name).stat().st_size > 0
     pngs = sorted(p.name for p in bearing.glob("*.png"))

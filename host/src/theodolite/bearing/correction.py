@@ -48,6 +48,7 @@ REG_H, REG_G, REG_C = 0.02, 0.2, 0.02  # second-difference penalties (per sqrt(r
 # A READ_RAW average this close to full scale had a sample at 1023: the host's saturation
 # flag for datasets, which keep counts only (the firmware flags any sample at 1023).
 SATURATED_COUNTS = 1000
+MIN_READINGS = 20  # the penalties make the tables well posed; fewer readings say too little
 
 
 class CorrectionError(WeightsError):
@@ -311,7 +312,7 @@ def fit(
     sat = (np.asarray(saturated, dtype=np.int64) & FRONT_MASK) != 0
     use = ok & (total > 0)
     clean = use & ~sat
-    if clean.sum() < 2 * (L_NODES + THETA_NODES) or use.sum() < THETA_NODES * Y_NODES:
+    if clean.sum() < MIN_READINGS or use.sum() < MIN_READINGS:
         raise CorrectionError(
             f"too few usable readings for a range model ({int(clean.sum())} unsaturated):"
             " collect more cells (plan 'range')"

@@ -186,3 +186,30 @@ def calibration_figures(cal: Calibration, out: Path) -> list[Path]:
             )
         )
     return paths
+
+
+def range_error_vs_distance(ev: Evaluation, title: str, path: Path) -> Path:
+    """Relative range error against distance, one line per true angle (unflagged readings),
+    and the flagged share per distance."""
+    from theodolite.bearing.correction import RANGE_STATUS
+
+    ok = ev.extra["range_status"] == RANGE_STATUS["OK"]
+    rel = (ev.extra["range_cm"] - ev.distance_cm) / ev.distance_cm * 100.0
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True, height_ratios=(3, 1))
+    for angle in np.unique(ev.angle_deg):
+        at = (ev.angle_deg == angle) & ok
+        dists = np.unique(ev.distance_cm[at])
+        means = [rel[at & (ev.distance_cm == d)].mean() for d in dists]
+        ax.scatter(ev.distance_cm[at], rel[at], s=6, alpha=0.35)
+        ax.plot(dists, means, marker="o", ms=3, label=f"{angle:g} deg")
+    ax.axhline(0, color="k", lw=0.6)
+    ax.set_ylabel("range error (% of distance)")
+    ax.set_title(title)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    dists = np.unique(ev.distance_cm)
+    bx.bar(dists, [100.0 * (~ok[ev.distance_cm == d]).mean() for d in dists], width=0.6)
+    bx.set_xlabel("distance l (cm)")
+    bx.set_ylabel("flagged (%)")
+    bx.grid(alpha=0.3)
+    return _save(fig, path)

@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from theodolite import progress
+from theodolite.bearing import correction as corr_mod
 from theodolite.bearing import dataset as ds_mod
 from theodolite.bearing import evaluate as ev_mod
-from theodolite.bearing import model
-from theodolite.bearing.calibration import FitSettings, fit
+from theodolite.bearing import model, plans
+from theodolite.bearing.calibration import FitSettings, fit, fit_correction
 from theodolite.bearing.client import MonaClient
 from theodolite.bearing.kernel import quantize
 from theodolite.bearing.layout import fmt_deg, relayout
@@ -61,6 +62,9 @@ class BearingConfig:
             "the paper's 5 angles x 15 distances between the trained ones (5.5-19.5 cm) x 2",
         )
     )
+    # the range model and correction: trained on plan range, judged between its cells
+    range_plan: Plan = field(default_factory=lambda: plans.get_plan("range"))
+    range_heldout: Plan = field(default_factory=lambda: plans.get_plan("range-between"))
     ga_repeats: int = 100  # Table 2 and Section 6.2
     ga_generations: int = 50
     ga_population: int = 100
@@ -125,20 +129,21 @@ class BoardSession:
 
     # -- step 2 ----------------------------------------------------------------------------
 
-    def collect(self) -> ds_mod.Dataset:
-        path = self.out / "dataset_paper.csv"
+    def collect(self, plan: Plan | None = None, name: str = "paper") -> ds_mod.Dataset:
+        plan = plan or self.cfg.plan
+        path = self.out / f"dataset_{name}.csv"
         path.unlink(missing_ok=True)  # the demo measures afresh (collect would resume)
         comments = (
             f"theodolite demo: virtual board robot_seed={self.cfg.robot_seed} heterogeneity="
-            f"{self.cfg.heterogeneity:g} noise_mv={self.cfg.noise_mv:g} plan={self.cfg.plan.name}"
+            f"{self.cfg.heterogeneity:g} noise_mv={self.cfg.noise_mv:g} plan={plan.name}"
             f" sets={self.cfg.sets}",
         )
         return ds_mod.collect(
-            self.cfg.plan,
+            plan,
             path,
             self.place,
             lambda: self.client.read_raw(self.cfg.sets),
-            progress.bar("  collect"),
+            progress.bar(f"  collect {name}"),
             comments,
         )
 
@@ -195,6 +200,96 @@ class BoardSession:
             np.array(valid),
         )
         return ev, {"host_vs_board_max_deg": agree, "bearings": int(angle_deg.size)}
+
+    # -- step 7: range and corrected bearing --------------------------------------------
+
+    def measure_corrected(
+        self, weights: Weights, corr: corr_mod.Correction, plan: Plan, what: str
+    ) -> tuple[ev_mod.Evaluation, ev_mod.Evaluation, dict]:
+        """GET_BEARING at every point of `plan` with weights and correction on the board:
+        (Eq. 3 from the same intensities on the host, the board's corrected bearing and
+        range, agreement of host and board)."""
+        angles, dists, est, valid, intens, sat, rng, rst = [], [], [], [], [], [], [], []
+        bar = progress.bar(f"  on-board {what}")
+        cells = [(a, d) for a in plan.angles_deg for d in plan.distances_cm]
+        for k, (a, d) in enumerate(cells):
+            self.place(a, d)
+            for _ in range(plan.repeats):
+                self.client.read_raw(1)
+                b = self.client.get_bearing()
+                angles.append(a)
+                dists.append(d)
+                est.append(b.deg)
+                valid.append(b.valid)
+                intens.append(b.s)
+                sat.append(b.saturated)
+                rng.append(b.range_01mm)
+                rst.append(corr_mod.RANGE_STATUS[b.range_status])
+            if bar:
+                bar(k + 1, len(cells))
+        angle_deg, dist = np.array(angles), np.array(dists)
+        s = np.array(intens, dtype=np.int64)
+        host = corr_mod.range_batch(s, np.array(sat), weights, corr)
+        board = (np.array(est), np.array(rng), np.array(rst))
+        host_deg = host.angle.astype(np.float64) * 360.0 / 65536.0
+        agree = {
+            "host_vs_board_max_deg": float(np.max(np.abs(model.wrap_deg(host_deg - board[0])))),
+            "range_host_vs_board_max_01mm": int(np.max(np.abs(host.range_01mm - board[1]))),
+            "range_status_agree": bool((host.status == board[2]).all()),
+            "bearings": int(angle_deg.size),
+        }
+        stored = quantize(weights)
+        plain = ev_mod.evaluate(
+            ds_mod.Dataset(angle_deg, dist, np.zeros(dist.size, int), s), stored
+        )
+        corrected = ev_mod.Evaluation(
+            "board",
+            angle_deg,
+            dist,
+            model.wrap_deg(angle_deg - board[0]),
+            np.array(valid),
+            {"range_cm": board[1] / 100.0, "range_status": board[2]},
+        )
+        return plain, corrected, agree
+
+    def range_step(self, log) -> dict:
+        """Collect plan range, fit eta-lambda (lsq) and the correction on it, upload both,
+        then read range and corrected bearing on board at the paper's held-out points and
+        on plan range-between."""
+        cfg = self.cfg
+        data = self.collect(cfg.range_plan, "range")
+        weights = fit(data, FitSettings(mode="eta-lambda", optimizer="lsq", seed=cfg.seed)).weights
+        corr = fit_correction(data, weights)
+        save_weights(
+            self.out / "weights_range.json",
+            weights,
+            mode="eta-lambda",
+            optimizer="lsq",
+            seed=cfg.seed,
+            dataset_sha256=data.sha256,
+            scored_with="kernel",
+            correction=corr.to_document(),
+        )
+        self.client.upload(weights)
+        slot, seq = self.client.set_correction(corr)
+        log(
+            f"  eta-lambda lsq + correction on plan {cfg.range_plan.name} (M = {data.size}) in "
+            f"EEPROM: correction slot {slot.split('_')[1]}, sequence {seq}"
+        )
+        out = {"weights": weights, "correction": corr}
+        out["paper"] = self.measure_corrected(weights, corr, cfg.heldout, "corrected (paper)")
+        out["between"] = self.measure_corrected(
+            weights, corr, cfg.range_heldout, "corrected (between)"
+        )
+        plain, corrected, agree = out["between"]
+        log(
+            f"  {cfg.range_heldout.name}: eta-lambda {plain.rms:.3f} deg, corrected "
+            f"{corrected.rms:.3f} deg (ratio {corrected.rms / plain.rms:.3f}); range relative "
+            f"RMS {corrected.range_stats()['range_rel_rms']:.1%} on unflagged readings; host = "
+            f"board within {agree['host_vs_board_max_deg']:.4f} deg, "
+            f"{agree['range_host_vs_board_max_01mm']} x 0.1 mm"
+        )
+        return out
 
 
 # -- step 3 (no board needed) ----------------------------------------------------------------
@@ -323,6 +418,105 @@ def heldout_tables(cfg: BearingConfig, results: dict, fits: dict, out: Path) -> 
         ldata,
     )
     return text
+
+
+def range_tables(cfg: BearingConfig, ranged: dict, out: Path) -> tuple[str, dict]:
+    """The corrected rows of Tables 4, 6, 10 and the range table per distance."""
+    header = ["on board", *[f"{a:g} deg" for a in PAPER_COLUMNS], "held-out RMS", "M"]
+    rows, data = [], {}
+    plain, corrected, agree = ranged["paper"]
+    for name, ev in (("eta-lambda lsq (plan range)", plain), ("corrected (plan range)", corrected)):
+        by = ev.mean_error_by_angle()
+        rows.append(
+            [
+                name,
+                *[f"{by[a]:+.3f}" if a in by else "" for a in PAPER_COLUMNS],
+                f"{ev.rms:.3f}",
+                str(ev.m),
+            ]
+        )
+        data[name] = ev.to_json()
+    data["agreement"] = agree
+    text = write_table(
+        out,
+        "tables_4_6_10_corrected",
+        "Average bearing error per angle on the paper's held-out plan with the range-aware "
+        "correction (deg; Tables 4, 6, 10 form); weights and correction fitted on plan range",
+        header,
+        rows,
+        data,
+    )
+    plain_b, corr_b, agree_b = ranged["between"]
+    rrows, rdata = [], {}
+    for d, st in corr_b.range_by_distance().items():
+        at = corr_b.distance_cm == d
+        rrows.append(
+            [
+                f"{d:g}",
+                "-" if st["range_rel_rms"] is None else f"{st['range_rel_rms']:.1%}",
+                "-" if st["range_rms_cm"] is None else f"{st['range_rms_cm']:.3f}",
+                f"{st['range_flagged_share']:.0%}",
+                f"{np.sqrt(np.mean(plain_b.errors[at] ** 2)):.3f}",
+                f"{np.sqrt(np.mean(corr_b.errors[at] ** 2)):.3f}",
+            ]
+        )
+        rdata[f"{d:g}"] = st
+    total = corr_b.range_stats()
+    rdata["all"] = {
+        **total,
+        "eta_lambda_rms_deg": plain_b.rms,
+        "corrected_rms_deg": corr_b.rms,
+        "ratio": corr_b.rms / plain_b.rms,
+        **agree_b,
+    }
+    text += "\n" + write_table(
+        out,
+        "range_by_distance",
+        f"Range and bearing on board per distance, plan {cfg.range_heldout.name} "
+        "(angles and distances between the trained ones): range error over the unflagged "
+        "readings, flagged = saturated window (nearer than) or beyond the table",
+        [
+            "distance (cm)",
+            "range rel RMS",
+            "range RMS (cm)",
+            "flagged",
+            "eta-lambda RMS (deg)",
+            "corrected RMS (deg)",
+        ],
+        rrows,
+        rdata,
+    )
+    headline = {
+        "corrected_heldout_rms_deg": corr_b.rms,
+        "eta_lambda_heldout_rms_deg": plain_b.rms,
+        "corrected_ratio": corr_b.rms / plain_b.rms,
+        "range_rel_rms": total["range_rel_rms"],
+        "range_flagged_share": total["range_flagged_share"],
+    }
+    return text, headline
+
+
+def range_plots(ranged: dict, out: Path) -> list[Path]:
+    from theodolite.bearing import plots as bplots
+
+    plain, corrected, _ = ranged["between"]
+    return [
+        bplots.error_vs_distance(
+            plain,
+            "on board, plan range-between: eta-lambda",
+            out / "error_vs_distance_range_eta_lambda.png",
+        ),
+        bplots.error_vs_distance(
+            corrected,
+            "on board, plan range-between: corrected",
+            out / "error_vs_distance_corrected.png",
+        ),
+        bplots.range_error_vs_distance(
+            corrected,
+            "on board, plan range-between: range error",
+            out / "range_error_vs_distance.png",
+        ),
+    ]
 
 
 def plots(results: dict, fits: dict, out: Path) -> list[Path]:
