@@ -23,6 +23,7 @@ BEARING_STEPS = (
     "calibrate: GA and lsq, eta and eta-lambda",
     "upload the chosen weights, reset, verify",
     "on-board bearings on the held-out plan",
+    "range plan: correction fitted, uploaded, on-board range and corrected bearing",
     "bearing tables and plots",
 )
 LASER_STEPS = ("CCPU Verilog along the arm path", "CCPU tracking: revolutions per fix")
@@ -63,6 +64,11 @@ def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
     if args.quick:
         bcfg.plan = Plan("quick", (-30.0, 0.0, 30.0), (5.0, 10.0, 15.0, 20.0), 2, "quick plan")
         bcfg.heldout = Plan("quick held-out", (-30.0, 0.0, 30.0), (7.5, 17.5), 1, "quick")
+        bcfg.range_plan = Plan(
+            "quick range", (-30.0, -15.0, 0.0, 15.0, 30.0), (5.0, 8.0, 11.0, 14.0, 17.0, 20.0), 1,
+            "quick range plan",
+        )
+        bcfg.range_heldout = Plan("quick between", (-22.5, 7.5), (6.5, 12.5), 1, "quick")
         bcfg.sets, bcfg.ga_repeats, bcfg.ga_generations, bcfg.ga_population = 2, 3, 5, 10
         bcfg.lsq_starts = 2
         lcfg.points = min(lcfg.points, 3)
@@ -147,6 +153,7 @@ def _bearing(steps: Steps, cfg: bearing.BearingConfig, out: Path, headline: dict
             return {name: session.measure_heldout(w, name) for name, w in sets}
 
         results = steps.run(s[5], measure, needs=(s[4],))
+        ranged = steps.run(s[6], lambda: session.range_step(steps.log), needs=(s[1],))
     finally:
         session.close()
     if results:
@@ -161,8 +168,14 @@ def _bearing(steps: Steps, cfg: bearing.BearingConfig, out: Path, headline: dict
         steps.log(bearing.heldout_tables(cfg, results, fits, out))
         for path in bearing.plots(results, fits, out):
             steps.log(f"  plot {path}")
+        if ranged:
+            text, figures = bearing.range_tables(cfg, ranged, out)
+            headline.update(figures)
+            steps.log(text)
+            for path in bearing.range_plots(ranged, out):
+                steps.log(f"  plot {path}")
 
-    steps.run(s[6], tables, needs=(s[5],))
+    steps.run(s[7], tables, needs=(s[5],))
 
 
 def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> None:
@@ -256,6 +269,15 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
         lines.append(
             f"- chosen weights: {headline.get('chosen_weights')}, persisted across reset; "
             f"host kernel = board within {headline['host_vs_board_max_deg']:.4f} deg"
+        )
+    if headline.get("corrected_ratio") is not None:
+        rel = headline["range_rel_rms"]
+        lines.append(
+            f"- range-aware correction on board, angles and distances between the trained ones:"
+            f" bearing RMS {headline['corrected_heldout_rms_deg']:.2f} deg against eta-lambda "
+            f"{headline['eta_lambda_heldout_rms_deg']:.2f} ({headline['corrected_ratio']:.2f}x);"
+            f" range relative RMS {'-' if rel is None else f'{rel:.1%}'} on unflagged readings"
+            f" ({headline['range_flagged_share']:.0%} flagged nearer/farther than)"
         )
     if headline.get("laser_mean_error_mm") is not None:
         lines.append(
