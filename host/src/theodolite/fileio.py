@@ -9,6 +9,7 @@ and what to do, never a traceback or a clobbered input.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import stat
@@ -78,8 +79,9 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> None:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException as exc:
-        os.unlink(tmp)
+    except BaseException as exc:  # Ctrl-C included: no temporary file is left behind
+        with contextlib.suppress(FileNotFoundError):  # gone if it was renamed already
+            os.unlink(tmp)
         if isinstance(exc, OSError):
             raise _cannot_write(path, exc) from None
         raise

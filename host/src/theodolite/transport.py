@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import serial
 
-from theodolite.errors import DeviceFailure
+from theodolite.errors import DeviceFailure, TheodoliteError
 from theodolite.protocol.slip import FrameDecoder, FrameError, encode_frame
 
 DEFAULT_BAUD = 115200
@@ -61,6 +61,8 @@ class SerialPort:
     ) -> None:
         self.url = url
         self.baud = baud
+        if not isinstance(baud, int) or baud <= 0:
+            raise TheodoliteError(f"the baud rate must be a positive number, got {baud}")
         try:
             # exclusive: a second program on the same port is refused (flock), not left to
             # steal half the replies

@@ -10,7 +10,8 @@ negative, zero; ports that do not exist, are busy, silent, answer garbage, speak
 protocol version, send impossible values, stream while replies are lost, or vanish in the
 middle of a command (a real pty whose other end ptydevice.PtyDevice holds).
 
-Each case runs `python -m theodolite.cli ...` in a fresh workspace, stdin closed, under
+Each case runs `python -m theodolite.cli ...` in a fresh workspace (Enter pressed at every
+prompt), under
 CASE_TIMEOUT_S, and passes when: no traceback; exit 0 or the expected code (2 for input,
 1 for a device) with a one-line `error:` message; no file left behind by a failed command;
 no input changed. Long-running commands (LONG) may also still be running at the timeout,
@@ -46,6 +47,7 @@ LONG = {  # commands that run until stopped or for minutes: refusal is all that 
     ("laser", "simulate"),
 }
 EXIT_INPUT, EXIT_DEVICE = 2, 1
+ENTER_PRESSES = "\n" * 1000  # stdin: a user pressing Enter at every prompt (collect --port)
 
 # (group, command, dest) or (None, None, dest) -> role. A new argument must be named here.
 ROLES: dict[tuple[str | None, str | None, str], str] = {
@@ -464,7 +466,7 @@ def _run(argv: list[str], cwd: Path, timeout: float) -> tuple[int | None, str, s
     proc = subprocess.Popen(
         [sys.executable, "-m", "theodolite.cli", *argv],
         cwd=cwd,
-        stdin=subprocess.DEVNULL,
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -472,7 +474,7 @@ def _run(argv: list[str], cwd: Path, timeout: float) -> tuple[int | None, str, s
         start_new_session=True,  # killed as a group: a simulator it started goes with it
     )
     try:
-        out, err = proc.communicate(timeout=timeout)
+        out, err = proc.communicate(ENTER_PRESSES, timeout=timeout)
         return proc.returncode, out, err
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGINT)

@@ -35,6 +35,7 @@ BEHAVIOURS = (
     "bad-counts",  # READ_RAW and BEARING carry intensities of 65535
     "stream",  # replies lost, BEARING frames streamed without end
     "vanish",  # closes its end on the request named by `vanish_on`
+    "stall",  # answers until the request named by `vanish_on`, then never again
     "busy",  # another program holds the port (flock, as pyserial's exclusive open takes)
 )
 
@@ -164,6 +165,8 @@ class PtyDevice:
                 self._weights = dict(req.fields)
             self._vanish()
             return
+        if b == "stall" and req.name == self.vanish_on:
+            self.behaviour = b = "silent"
         if b in ("silent", "stream", "busy"):
             return
         if b == "garbage":
