@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import os
 import sys
 
@@ -70,8 +71,29 @@ def seed(text: str) -> int:
     return value
 
 
+def finite(text: str) -> float:
+    """argparse type of every float option: NaN and infinities are never a setting."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+class Parser(argparse.ArgumentParser):
+    """The parser of theodolite and (through add_subparsers) of every command: type=float
+    options take finite numbers only, whoever declares them."""
+
+    def add_argument(self, *args, **kwargs):  # type: ignore[override]
+        if kwargs.get("type") is float:
+            kwargs["type"] = finite
+        return super().add_argument(*args, **kwargs)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="theodolite",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,

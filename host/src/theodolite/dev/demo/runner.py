@@ -13,7 +13,7 @@ from theodolite.bearing.weights import Weights
 from theodolite.dev.demo import bearing, laser
 from theodolite.dev.demo.steps import Steps
 from theodolite.errors import TheodoliteError
-from theodolite.fileio import atomic_write_text
+from theodolite.fileio import atomic_write_text, check_output_dir
 
 DEFAULT_OUT = Path("demo-out")
 BEARING_STEPS = (
@@ -96,6 +96,7 @@ def main(argv=None) -> int:
 def run(args) -> int:
     bcfg, lcfg = configs(args)
     out: Path = args.out
+    check_output_dir(out)
     (out / "bearing").mkdir(parents=True, exist_ok=True)
     (out / "laser").mkdir(parents=True, exist_ok=True)
     laser_steps = LASER_STEPS + ((LASER_CHECK_STEP,) if lcfg.check_simulator else ())

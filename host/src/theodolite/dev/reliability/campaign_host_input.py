@@ -114,10 +114,10 @@ def role(cmd: Command, action: argparse.Action) -> str:
         return "flag"
     if action.choices is not None:
         return "choice"
-    from theodolite.cli import seed
+    from theodolite.cli import finite, seed
 
-    if action.type in (int, float, seed):
-        return "float" if action.type is float else "int"
+    if action.type in (int, float, seed, finite):
+        return "float" if action.type in (float, finite) else "int"
     for key in ((cmd.group, cmd.name, action.dest), (None, None, action.dest)):
         if key in ROLES:
             return ROLES[key]
