@@ -40,9 +40,10 @@ FRONT_MASK = 0xC7  # IR1, IR2, IR3, IR7, IR8
 RANGE_MAX = 0xFFFF
 BAM16_DEG = 360.0 / 65536.0
 RANGE_STATUS = {"OK": 0, "NEARER": 1, "FARTHER": 2, "NONE": 3}
-# log2(1 + i / 16) in Q8 and 2^(i / 16) in Q14, i = 0..16: the firmware's tables.
-LOG2_TABLE = tuple(int(math.floor(math.log2(1 + i / 16) * 256 + 0.5)) for i in range(17))
-EXP2_TABLE = tuple(int(math.floor(2 ** (i / 16) * 16384 + 0.5)) for i in range(17))
+# log2(1 + i / 256) in Q8 (i = 0..255) and 2^(i / 128) in Q14 (i = 0..127): the firmware's
+# tables, read without interpolation.
+LOG2_TABLE = tuple(int(math.floor(math.log2(1 + i / 256) * 256 + 0.5)) for i in range(256))
+EXP2_TABLE = tuple(int(math.floor(2 ** (i / 128) * 16384 + 0.5)) for i in range(128))
 REG_H, REG_G, REG_C = 0.02, 0.2, 0.02  # second-difference penalties (per sqrt(row)), chosen on
 # robots 1-5 of the scene model with held-out plan range-between (docs/bearing-calibration.md)
 # A READ_RAW average this close to full scale had a sample at 1023: the host's saturation
@@ -147,24 +148,20 @@ def saturation_mask(intensities) -> np.ndarray:
 
 
 def log2_q8(total: np.ndarray) -> np.ndarray:
-    """floor-interpolated log2(total) in Q8 for total >= 1 (int64 in, int64 out)."""
+    """log2(total) in Q8 for total >= 1, from the top 9 bits (int64 in, int64 out)."""
     t = np.maximum(np.asarray(total, dtype=np.int64), 1)
     n = np.floor(np.log2(t)).astype(np.int64)  # exact for integers below 2^52
     n = np.where((1 << n) > t, n - 1, n)
     n = np.where((2 << n) <= t, n + 1, n)
-    m = (t << (15 - n)) - 32768  # 15-bit mantissa fraction
-    i, f = m >> 11, (m >> 3) & 0xFF
-    tab = np.array(LOG2_TABLE, dtype=np.int64)
-    return (n << 8) + tab[i] + (((tab[i + 1] - tab[i]) * f) >> 8)
+    m = (t << (15 - n)) - 32768  # 15-bit mantissa fraction: its top 8 bits index the table
+    return (n << 8) + np.array(LOG2_TABLE, dtype=np.int64)[m >> 7]
 
 
 def exp2_range(y: np.ndarray) -> np.ndarray:
     """2^(y / 2048), rounded, saturating at RANGE_MAX, for 0 <= y <= 32767 (Q11)."""
     y = np.asarray(y, dtype=np.int64)
-    n, fr = y >> 11, y & 2047
-    i, f = fr >> 7, (fr & 127) << 1
-    tab = np.array(EXP2_TABLE, dtype=np.int64)
-    m = tab[i] + (((tab[i + 1] - tab[i]) * f) >> 8)
+    n, i = y >> 11, (y & 2047) >> 4
+    m = np.array(EXP2_TABLE, dtype=np.int64)[i]
     r = ((m << np.minimum(n, 16)) + 8192) >> 14
     return np.where(n >= 16, RANGE_MAX, np.minimum(r, RANGE_MAX))
 
