@@ -59,122 +59,6 @@ def _sent(rig, before: dict, name: str) -> int:
     return int(rig.stats().get(name, 0)) - int(before.get(name, 0))
 
 
-@pytest.mark.hdl
-def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_path):
-    from theodolite.laser.session_log import replay_log
-
-    before = rig.stats()
-    log, png = tmp_path / "session.ndjson", tmp_path / "track.png"
-    args = ("--mode", "tracking", "--fixes", "6", "--log", str(log), "--png", str(png))
-    proc = track(rig, *args, "--serve", "0")
-    fed: list[str] = []
-    line = proc.stderr.readline()
-    assert line.startswith("serving fixes on "), line
-    host, port = line.split()[-1].rsplit(":", 1)
-    client = socket.create_connection((host, int(port)), timeout=TRACK_TIMEOUT_S)
-    reader = threading.Thread(target=lambda: fed.extend(client.makefile("r")), daemon=True)
-    reader.start()
-    out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
-    reader.join(5.0)
-    client.close()
-    assert proc.returncode == 0, err
-    fixes = fixes_of(out)
-    assert len(fixes) == 6 and all(f["status"].startswith("ok") for f in fixes), out
-    assert max(error_mm(f, POSITION) for f in fixes) < 0.5
-    assert "0 CRC errors" in err.splitlines()[-1]
-    # the host's own commands reached the CCPU's uart_rx, and the CCPU tracks
-    assert _sent(rig, before, "cmd_SET_WINDOW") >= 3 and _sent(rig, before, "cmd_SET_MODE") >= 2
-    assert rig.stats()["mode"] == "tracking" and "rx_bad_frames" not in rig.stats()
-    assert fed and [json.loads(x) for x in fed] == fixes[-len(fed) :]
-    replayed, logged = replay_log(log, out=None)
-    assert [f["position_mm"] for f in logged] == [f["position_mm"] for f in fixes]
-    assert replayed.fixes == 6 and replayed.reader.stats.crc_errors == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-@pytest.mark.hdl
-def test_track_in_acquisition_sends_no_windows_and_the_ccpu_stays_there(rig):
-    before = rig.stats()
-    proc = track(rig, "--mode", "acquisition", "--fixes", "2")
-    out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
-    assert proc.returncode == 0, err
-    fixes = fixes_of(out)
-    assert len(fixes) == 2 and max(error_mm(f, POSITION) for f in fixes) < 0.5
-    assert _sent(rig, before, "cmd_SET_WINDOW") == 0
-    assert rig.stats()["mode"] == "acquisition"
-
-
-@pytest.mark.hdl
-def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverage(rig):
-    from theodolite.dev.rig import RigError
-
-    target = (1150.0, -80.0, 40.0)
-    with pytest.raises(RigError, match="behind the lasers"):
-        rig.move((-10.0, 0.0, 0.0))
-    rig.move(target)
-    assert rig.where()[0] == pytest.approx(target)
-    try:
-        proc = track(rig, "--mode", "tracking", "--fixes", "3")
-        out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
-    finally:
-        rig.move(POSITION)
-    assert proc.returncode == 0, err
-    assert max(error_mm(f, target) for f in fixes_of(out)) < 0.5
-
-
-@pytest.mark.hdl
-def test_the_rig_reports_its_simulated_time(rig):
-    first = rig.times()
-    time.sleep(1.0)
-    later = rig.times()
-    assert later["sim_s"] > first["sim_s"] and later["wall_s"] > first["wall_s"]
-    assert later["revs"] == pytest.approx(later["sim_s"] / later["rev_sim_s"])
-    assert later["ratio"] == pytest.approx(later["sim_s"] / later["wall_s"], rel=1e-3)
-
-
-@pytest.mark.hdl
-def test_killing_sim_rig_leaves_no_simulator_and_no_directory():
-    proc = subprocess.Popen(
-        theodolite("sim", "rig", "--lines", str(RIG_LINES)),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
-    try:
-        lines = [proc.stdout.readline() for _ in range(3)]
-    finally:
-        rig_run = _children(proc.pid)
-        simulators = [c for p in rig_run for c in _children(p)]
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-    assert [x.split(":")[0] for x in lines] == ["port", "control", "setup"], lines
-    run_dir = Path(lines[2].split(": ", 1)[1].strip()).parent
-    assert rig_run and simulators
-    deadline = time.monotonic() + GONE_WITHIN_S
-    while time.monotonic() < deadline and (
-        any(_alive(p) for p in rig_run + simulators) or run_dir.exists()
-    ):
-        time.sleep(0.1)
-    assert not any(_alive(p) for p in rig_run + simulators)
-    assert not run_dir.exists()
-
-
-def _children(pid: int) -> list[int]:
-    path = Path(f"/proc/{pid}/task/{pid}/children")
-    out = []
-    for task in Path(f"/proc/{pid}/task").iterdir() if path.exists() else []:
-        out += [int(c) for c in (task / "children").read_text().split()]
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except FileNotFoundError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
 # -- the rig's parts, without the simulator -------------------------------------------------
 
 
@@ -265,6 +149,126 @@ def test_the_path_follower_interpolates_holds_and_loops():
     assert looped.pose(3.0)[0] == (1100.0, 50.0, 0.0)
     looped.move((900.0, 0.0, 0.0), (0.0, 0.0, 0.0))
     assert looped.pose(3.0)[0] == (900.0, 0.0, 0.0)
+
+
+# -- the rig itself: its lifecycle first, before the shared rig runs beside it -----------
+
+
+@pytest.mark.hdl
+def test_killing_sim_rig_leaves_no_simulator_and_no_directory():
+    proc = subprocess.Popen(
+        theodolite("sim", "rig", "--lines", str(RIG_LINES)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        lines = [proc.stdout.readline() for _ in range(3)]
+    finally:
+        rig_run = _children(proc.pid)
+        simulators = [c for p in rig_run for c in _children(p)]
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert [x.split(":")[0] for x in lines] == ["port", "control", "setup"], lines
+    run_dir = Path(lines[2].split(": ", 1)[1].strip()).parent
+    assert rig_run and simulators
+    deadline = time.monotonic() + GONE_WITHIN_S
+    while time.monotonic() < deadline and (
+        any(_alive(p) for p in rig_run + simulators) or run_dir.exists()
+    ):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in rig_run + simulators)
+    assert not run_dir.exists()
+
+
+def _children(pid: int) -> list[int]:
+    path = Path(f"/proc/{pid}/task/{pid}/children")
+    out = []
+    for task in Path(f"/proc/{pid}/task").iterdir() if path.exists() else []:
+        out += [int(c) for c in (task / "children").read_text().split()]
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except FileNotFoundError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.hdl
+def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_path):
+    from theodolite.laser.session_log import replay_log
+
+    before = rig.stats()
+    log, png = tmp_path / "session.ndjson", tmp_path / "track.png"
+    args = ("--mode", "tracking", "--fixes", "6", "--log", str(log), "--png", str(png))
+    proc = track(rig, *args, "--serve", "0")
+    fed: list[str] = []
+    line = proc.stderr.readline()
+    assert line.startswith("serving fixes on "), line
+    host, port = line.split()[-1].rsplit(":", 1)
+    client = socket.create_connection((host, int(port)), timeout=TRACK_TIMEOUT_S)
+    reader = threading.Thread(target=lambda: fed.extend(client.makefile("r")), daemon=True)
+    reader.start()
+    out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
+    reader.join(5.0)
+    client.close()
+    assert proc.returncode == 0, err
+    fixes = fixes_of(out)
+    assert len(fixes) == 6 and all(f["status"].startswith("ok") for f in fixes), out
+    assert max(error_mm(f, POSITION) for f in fixes) < 0.5
+    summary = [line for line in err.splitlines() if "CRC errors" in line][-1]
+    assert ", 0 CRC errors" in summary
+    # the host's own commands reached the CCPU's uart_rx, and the CCPU tracks
+    assert _sent(rig, before, "cmd_SET_WINDOW") >= 3 and _sent(rig, before, "cmd_SET_MODE") >= 2
+    assert rig.stats()["mode"] == "tracking" and "rx_bad_frames" not in rig.stats()
+    assert fed and [json.loads(x) for x in fed] == fixes[-len(fed) :]
+    replayed, logged = replay_log(log, out=None)
+    assert [f["position_mm"] for f in logged] == [f["position_mm"] for f in fixes]
+    assert replayed.fixes == 6 and replayed.reader.stats.crc_errors == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.hdl
+def test_track_in_acquisition_sends_no_windows_and_the_ccpu_stays_there(rig):
+    before = rig.stats()
+    proc = track(rig, "--mode", "acquisition", "--fixes", "2")
+    out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
+    assert proc.returncode == 0, err
+    fixes = fixes_of(out)
+    assert len(fixes) == 2 and max(error_mm(f, POSITION) for f in fixes) < 0.5
+    assert _sent(rig, before, "cmd_SET_WINDOW") == 0
+    assert rig.stats()["mode"] == "acquisition"
+
+
+@pytest.mark.hdl
+def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverage(rig):
+    from theodolite.dev.rig import RigError
+
+    target = (1150.0, -80.0, 40.0)
+    with pytest.raises(RigError, match="behind the lasers"):
+        rig.move((-10.0, 0.0, 0.0))
+    rig.move(target)
+    assert rig.where()[0] == pytest.approx(target)
+    try:
+        proc = track(rig, "--mode", "tracking", "--fixes", "3")
+        out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
+    finally:
+        rig.move(POSITION)
+    assert proc.returncode == 0, err
+    assert max(error_mm(f, target) for f in fixes_of(out)) < 0.5
+
+
+@pytest.mark.hdl
+def test_the_rig_reports_its_simulated_time(rig):
+    first = rig.times()
+    time.sleep(1.0)
+    later = rig.times()
+    assert later["sim_s"] > first["sim_s"] and later["wall_s"] > first["wall_s"]
+    assert later["revs"] == pytest.approx(later["sim_s"] / later["rev_sim_s"])
+    assert later["ratio"] == pytest.approx(later["sim_s"] / later["wall_s"], rel=1e-3)
 
 
 @pytest.mark.hdl

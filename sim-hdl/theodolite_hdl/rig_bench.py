@@ -128,6 +128,7 @@ class Rig:
         self.to_ccpu_ready = Event()
         self.stopping = False
         self.wall0 = time.monotonic()
+        self.cpu0 = time.process_time()
         self._tx = bytearray()
         self._clients: dict[socket.socket, bytearray] = {}
         dut.start.value = 0
@@ -144,6 +145,7 @@ class Rig:
         self.dut.rst.value = 0
         self.dut.start.value = 1
         self.wall0 = time.monotonic()
+        self.cpu0 = time.process_time()
         cocotb.start_soon(self.forward_tx())
         cocotb.start_soon(self.send_rx())
         cocotb.start_soon(self.feed_chunks())
@@ -327,12 +329,15 @@ class Rig:
 
     def times(self) -> dict[str, float]:
         wall = time.monotonic() - self.wall0
+        cpu = time.process_time() - self.cpu0  # the simulator's own CPU time: load aside
         sim = self.sim_s()
         return {
             "sim_s": sim,
             "revs": sim / self.rev_sim_s,
             "wall_s": wall,
             "ratio": sim / wall if wall > 0 else 0.0,
+            "cpu_s": cpu,
+            "cpu_ratio": sim / cpu if cpu > 0 else 0.0,
             "rev_sim_s": self.rev_sim_s,
         }
 

@@ -106,7 +106,8 @@ def _rig(args) -> int:
                 t = rig.times()
                 print(
                     f"simulated {t['revs']:.1f} revolutions in {t['wall_s']:.0f} s: "
-                    f"sim/wall {t['ratio']:.3g}, {t['ratio'] / t['rev_sim_s']:.2f} rev/s",
+                    f"sim/wall {t['ratio']:.3g}, {t['ratio'] / t['rev_sim_s']:.2f} rev/s "
+                    f"(sim/CPU {t['cpu_ratio']:.3g})",
                     file=sys.stderr,
                     flush=True,
                 )

@@ -264,7 +264,9 @@ class VirtualRig:
         return tuple(values[:3]), tuple(values[3:])
 
     def times(self) -> dict[str, float]:
-        """sim_s, revs (simulated revolutions), wall_s, ratio (sim s per wall s), rev_sim_s."""
+        """sim_s, revs (simulated revolutions), wall_s, ratio (sim s per wall s), cpu_s and
+        cpu_ratio (the simulator's CPU time: the ratio with the machine's load taken out),
+        rev_sim_s."""
         return {k: float(v) for k, v in (kv.split("=") for kv in self.command("time").split())}
 
     def stats(self) -> dict[str, str | int]:

@@ -17,6 +17,7 @@ Prints a table and, as its last line, one JSON object with every figure.
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -137,6 +138,8 @@ def run(args: RigBench) -> int:
         - int(sent_before.get("tx_frames_dropped", 0)),
         "sim_to_wall_ratio": sim_s / wall,
         "sim_revs_per_wall_s": (after["revs"] - before["revs"]) / wall,
+        "sim_to_cpu_ratio": sim_s / (after["cpu_s"] - before["cpu_s"]),
+        "load_average": os.getloadavg()[0],
         "counts_per_rev": 4 * args.lines,
         "noise": args.noise,
         "track_summary": stderr.strip().splitlines()[-1] if stderr.strip() else "",
@@ -152,6 +155,8 @@ def run(args: RigBench) -> int:
         ("frames the rig dropped (nobody reading)", "frames_dropped_by_rig", "{}"),
         ("simulated s per wall s", "sim_to_wall_ratio", "{:.4g}"),
         ("simulated revolutions per wall s", "sim_revs_per_wall_s", "{:.3f}"),
+        ("simulated s per CPU s of the simulator", "sim_to_cpu_ratio", "{:.4g}"),
+        ("load average during the run (2 cores)", "load_average", "{:.1f}"),
     ]
     print(f"live rig: {4 * args.lines} counts/rev, noise {args.noise}, {req.position_mm} mm")
     for label, key, fmt in rows:

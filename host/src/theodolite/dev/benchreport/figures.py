@@ -274,6 +274,7 @@ RIG = [
     Figure("crc_errors", "  CRC errors", "", ("<=", 0)),
     Figure("sim_to_wall_ratio", "live rig: simulated s per wall s", ""),
     Figure("sim_revs_per_wall_s", "live rig: simulated revolutions per wall s", "rev/s"),
+    Figure("sim_to_cpu_ratio", "live rig: simulated s per CPU s of the simulator", ""),
 ]
 
 
