@@ -58,7 +58,7 @@ SEED ?= 1
 SCALE ?= full
 CAMPAIGN ?=
 reliability: deps firmware sim ## fuzzing, power cuts, faults, bad input; replay: SEED=n CAMPAIGN=name SCALE=one
-	@$(PY) -m theodolite.dev.reliability $(if $(CAMPAIGN),--campaign $(CAMPAIGN)) --seed $(SEED) --scale $(SCALE)
+	@$(PY) -m theodolite.dev.reliability $(foreach c,$(CAMPAIGN),--campaign $(c)) --seed $(SEED) --scale $(SCALE)
 
 clean: ## remove build outputs (keeps .venv)
 	@$(MAKE) --no-print-directory -C firmware-avr clean

@@ -55,9 +55,12 @@ def test_merge_adds_counts_and_figures_and_keeps_the_worst():
     a.figures.update(power_cuts=3, hdl_faults=(1, 2))
     b.record(Case(2, "b"), failed=True)
     b.figures.update(power_cuts=4, hdl_faults=(2, 2))
+    a.distinct["points"] = {1, 2}
+    b.distinct["points"] = {2, 3}
     a.merge(b)
     assert (a.cases, a.failures, a.worst, a.failed) == (2, 1, Case(2, "b"), [Case(2, "b")])
     assert a.figures == {"power_cuts": 7, "hdl_faults": (3, 4)}
+    assert a.distinct == {"points": {1, 2, 3}}
 
 
 def test_registering_two_functions_under_one_name_is_refused(toy):

@@ -38,7 +38,7 @@ from theodolite.transport import SerialPort, TransportError
 FRAMES_PER_BURST = 50
 # What a burst can find, in the order the table counts them.
 PROBLEMS = ("crash", "hang", "unrequested reset", "EEPROM changed", "wrong reply")
-FULL_BURSTS = 2100  # >= 100,000 frames
+FULL_BURSTS = 1400  # ~78 frames a burst: over 100,000 frames
 SMALL_BURSTS = 6
 COMMIT_SHARE = 0.01  # of paced items: a valid SET_WEIGHTS (each commit is ~150 ms of AVR time)
 REPLY_TIMEOUT_S = 5.0  # one paced item's replies, on a loaded machine
@@ -147,7 +147,11 @@ def _read_replies(
 
 
 def _sentinel_answered(s: Session, got: list[messages.Decoded]) -> bool:
-    return any(r.name == "PING" and r.seq == s.sentinel_seq for r in got)
+    """Both halves answered: the PING alone would not prove the stream stopped (the ring
+    may have dropped the STREAM 0 in front of it)."""
+    mine = [r for r in got if r.seq == s.sentinel_seq]
+    stopped = any(r.name == "STREAM" and r.fields["sets"] == 0 for r in mine)
+    return stopped and any(r.name == "PING" for r in mine)
 
 
 def _run_paced(s: Session, burst: Burst) -> None:
@@ -209,7 +213,7 @@ def _run_flood(s: Session, burst: Burst) -> None:
         got += _read_replies(s, burst, time.monotonic() + REPLY_TIMEOUT_S)
     burst.latency_s = time.monotonic() - end
     if not _sentinel_answered(s, got):
-        burst.problems.append(("hang", f"no PING reply after the burst ({SENTINEL_TRIES} tries)"))
+        burst.problems.append(("hang", f"no STREAM 0 and PING replies ({SENTINEL_TRIES} tries)"))
 
 
 def run_burst(s: Session, burst: Burst) -> None:

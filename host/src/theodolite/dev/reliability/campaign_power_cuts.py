@@ -1,10 +1,10 @@
 """Campaign 2: power cuts during a SET_WEIGHTS commit on the virtual board.
 
 Each case commits a new random weight set over the pty (one frame, no client retry) with a
-reset armed in the simulator: even seeds right after the n-th EEPROM byte write of the commit
-(n = 1 + (seed / 2) mod WRITE_POINTS, so the cuts walk every byte of the record), odd seeds a
-random number of cycles after its first byte write (anywhere in the commit, whose span each
-worker measures once from its first to its last byte write, and up to 15 % beyond it).
+reset armed in the simulator: a quarter of the seeds cut right after the n-th EEPROM byte
+write of the commit (n = 1 + (seed / 4) mod WRITE_POINTS, so the cuts walk every byte of the
+record), the others k cycles after its first byte write, with k stepping through the commit's
+span (measured once per worker from its first to its last byte write) and 15 % beyond it.
 
 After the reboot the board must answer PING; its weights must be exactly the old set with the
 old slot and sequence, or exactly the new set in the other slot with the sequence one higher;
@@ -30,10 +30,11 @@ from theodolite.errors import TheodoliteError
 from theodolite.protocol import messages
 from theodolite.protocol.mona_spec import PROTOCOL
 
-FULL_CUTS = 1400
+FULL_CUTS = 1600  # 400 by byte write, 1,200 by cycle
 SMALL_CUTS = 6
 WRITE_POINTS = 44  # the record's bytes and two past them (those commits finish uncut)
 BEYOND = 1.15  # cycle cuts reach this far past the commit's last byte (read-back, reply)
+CYCLE_STRIDE = 7919  # a prime: seed * stride mod span visits distinct cycles
 NEVER = 10**15  # cycles: an anchor that records the first write and never fires
 CALIBRATION = Weights((0.5,) * 8, (1.5,) * 8, "rotating", 7)
 RESET_WAIT_S = 5.0
@@ -98,20 +99,21 @@ def _commit_frame(w: Weights, seq: int) -> bytes:
     )
 
 
-def cut_point(seed: int, rng: random.Random) -> tuple[str, float]:
-    """("write", n: after the n-th byte) or ("cycle", f: f x the commit's span after its
-    first byte)."""
-    if seed % 2 == 0:
-        return "write", 1 + (seed // 2) % WRITE_POINTS
-    return "cycle", rng.random() * BEYOND
+def cut_point(seed: int, span: int) -> tuple[str, int]:
+    """("write", n): right after the n-th byte write; ("cycle", k): k cycles after the first.
+    A quarter of the seeds walk the record's bytes; the rest step through the commit's span
+    and BEYOND it by a prime stride, so consecutive seeds cut at distinct cycles."""
+    if seed % 4 == 0:
+        return "write", 1 + (seed // 4) % WRITE_POINTS
+    return "cycle", seed * CYCLE_STRIDE % max(1, round(span * BEYOND))
 
 
-def run_cut(s: Session, seed: int) -> tuple[bool, str, bool, bool, int]:
-    """One cut: (failed, detail, the reset happened, torn, bytes written before it)."""
+def run_cut(s: Session, seed: int, points: set) -> tuple[bool, str, bool, bool, int]:
+    """One cut: (failed, detail, the reset happened, torn, bytes written before it); adds the
+    point it cut at to `points`."""
     rng = random.Random(seed)
     new = random_weights(rng)
-    how, point = cut_point(seed, rng)
-    at = int(point) if how == "write" else round(point * s.span)
+    how, at = cut_point(seed, s.span)
     old, old_slot, old_seq = s.state
     before = s.board.stats()
     if how == "write":
@@ -125,6 +127,8 @@ def run_cut(s: Session, seed: int) -> tuple[bool, str, bool, bool, int]:
     s.board.cancel_resets()  # a cut past the commit's last byte never fires
     after = s.board.stats()
     cut = after["resets"] > before["resets"]
+    if cut:
+        points.add((how, at))
     written = after["eeprom_writes"] - before["eeprom_writes"]
     where = f"cut {how} {at}: after {written} byte writes"
     try:
@@ -156,12 +160,13 @@ def task(seeds: list[int]) -> CampaignResult:
     result = CampaignResult()
     cuts = torn = by_write = by_cycle = 0
     session = workers.worker_board(BOARD_KEY, Session)
+    points = result.distinct.setdefault("cut points (by write, by cycle)", set())
     for seed in seeds:
-        failed, detail, cut, was_torn, written = run_cut(session, seed)
+        failed, detail, cut, was_torn, written = run_cut(session, seed, points)
         cuts += cut
         torn += was_torn
-        by_write += cut and seed % 2 == 0
-        by_cycle += cut and seed % 2 == 1
+        by_write += cut and seed % 4 == 0
+        by_cycle += cut and seed % 4 != 0
         # the closest call: a cut late in the commit, when most of the record is written
         result.record(
             Case(seed, f"SET_WEIGHTS of seed {seed}", detail), failed=failed, score=written
@@ -182,11 +187,5 @@ def run(seed: int, scale: Scale) -> CampaignResult:
     totals: dict[str, int] = {}
     for k, v in result.rows:
         totals[k] = totals.get(k, 0) + int(v)
-    points = set()
-    for s in seeds:
-        rng = random.Random(s)
-        random_weights(rng)
-        points.add(cut_point(s, rng))
     result.rows = [(k, f"{v:,}") for k, v in totals.items()]
-    result.rows.append(("distinct cut points armed", f"{len(points):,}"))
     return result

@@ -45,6 +45,8 @@ class CampaignResult:
     failed: list[Case] = field(default_factory=list)  # the first KEPT_FAILURES failures
     figures: dict[str, int | tuple[int, int]] = field(default_factory=dict)
     rows: list[tuple[str, str]] = field(default_factory=list)  # extra table lines
+    # Sets whose sizes the table prints as "distinct NAME" (merged by union across workers).
+    distinct: dict[str, set] = field(default_factory=dict)
     _worst_key: tuple[bool, float] | None = None
 
     @staticmethod
@@ -75,6 +77,8 @@ class CampaignResult:
         for name, value in other.figures.items():
             self.figures[name] = add_figure(self.figures.get(name), value)
         self.rows.extend(other.rows)
+        for name, values in other.distinct.items():
+            self.distinct.setdefault(name, set()).update(values)
 
 
 def add_figure(a: int | tuple[int, int] | None, b: int | tuple[int, int]) -> int | tuple[int, int]:

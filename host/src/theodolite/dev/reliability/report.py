@@ -25,6 +25,7 @@ def table(c: Campaign, result: CampaignResult, seconds: float) -> str:
     ]
     rows += [(name, _figure_text(v)) for name, v in result.figures.items()]
     rows += result.rows
+    rows += [(f"distinct {name}", f"{len(values):,}") for name, values in result.distinct.items()]
     if result.worst is not None:
         kind = "worst failure" if result.failures else "worst case (closest call)"
         w = result.worst
