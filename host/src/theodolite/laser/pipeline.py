@@ -166,6 +166,7 @@ class FixRecords:
             return record
         self.dropped_hits += len(fix.dropped)
         notes += [f"dropped {d.hit.name} ({d.reason})" for d in fix.dropped]
+        notes += [f"reflection on {d.hit.name} kept (agrees)" for d in fix.flagged]
         record = self._record(t, fix.position_mm, ", ".join(["ok", *notes]), fix.std_mm)
         record.update(self._fields(fix, fix.dropped, None))
         return record
@@ -175,6 +176,7 @@ class FixRecords:
             "mode": fix.mode if fix else None,
             "hits": len(fix.hits) if fix else 0,
             "dropped": [d.as_json() for d in dropped],
+            "flagged": [d.as_json() for d in fix.flagged] if fix else [],
             "refused": refused,
         }
         if fix is None:

@@ -34,6 +34,8 @@ ORIENTATIONS = ("known", "estimate")
 MAX_ITERATIONS = 30
 STEP_TOLERANCE = 1e-9  # relative to the parameters' scale: converged
 SIGMA_FLOOR_DEG = 1e-4  # a setup with angle_noise_deg = 0 still gets a finite covariance
+AMBIGUOUS = 0.9  # a runner-up this close to the worst residual: the outlier is not identifiable
+SUSPECT_PREDICTION = 3.0  # a reflection is checked only against a fix that predicts it this well
 
 
 class PoseRefused(TheodoliteError):
@@ -74,6 +76,7 @@ class PoseFix:
     hits: list[Hit]
     residuals_rad: np.ndarray
     dropped: list[Dropped] = field(default_factory=list)
+    flagged: list[Dropped] = field(default_factory=list)  # suspect hits kept: they agree
     velocity_mm_s: np.ndarray | None = None
     velocity_cov: np.ndarray | None = None
 
@@ -196,18 +199,19 @@ def _cov(info: np.ndarray) -> np.ndarray | None:
     return np.linalg.inv(info)
 
 
-def screen(hits: list[Hit]) -> tuple[list[Hit], list[Dropped]]:
-    """Hits the CCPU itself marks as suspect: a reflection (more than one pulse on the
-    photodiode in the window) or a partial pulse (edges without timing, a cut width)."""
-    kept, dropped = [], []
+def screen(hits: list[Hit]) -> tuple[list[Hit], list[Hit], list[Dropped]]:
+    """-> (clean hits, reflections, dropped). A partial pulse (edges without timing, a cut
+    width) is dropped; a reflection (more than one pulse on the photodiode in the window: the
+    CCPU reports the widest, which may be the reflection) is suspect until it is checked."""
+    kept, suspects, dropped = [], [], []
     for h in hits:
-        if h.pulses > 1:
-            dropped.append(Dropped(h, "reflection"))
-        elif h.partial:
+        if h.partial:
             dropped.append(Dropped(h, "partial pulse"))
+        elif h.pulses > 1:
+            suspects.append(h)
         else:
             kept.append(h)
-    return kept, dropped
+    return kept, suspects, dropped
 
 
 def eq53_seed(hits: list[Hit], baseline_mm: float) -> np.ndarray | None:
@@ -242,13 +246,61 @@ class PoseSolver:
             )
         self.model = HitModel(setup)
         self.previous: np.ndarray | None = None
+        self._previous_cov = np.zeros((3, 3))
         self.prior: Prior | None = None
 
     def solve(self, hits: list[Hit]) -> PoseFix:
-        kept, dropped = screen(hits)
-        fix = self._robust(kept, dropped)
-        self.previous = fix.position_mm
+        kept, suspects, dropped = screen(hits)
+        prior = self.prior  # a second solve below must not count this fix's hits twice
+        try:
+            fix = self._robust(kept, dropped)
+            ref = fix.position_mm, fix.rotation, fix.cov_mm2
+        except PoseRefused:
+            if not suspects or self.previous is None:
+                raise PoseRefused(*self._refusal(kept, suspects, dropped)) from None
+            fix = None  # the reflections may be what this fix needs: check them on the last fix
+            ref = self.previous, self._rotation(), self._previous_cov
+        agree, disagree = self._check(suspects, *ref)
+        if disagree and fix is not None and self.previous is not None:
+            # the other hits cannot predict these well: the previous fix may
+            again, disagree = self._check(disagree, self.previous, *ref[1:2], self._previous_cov)
+            agree += again
+        reflections = [Dropped(h, "reflection") for h in disagree]
+        if agree or fix is None:
+            self.prior = prior
+            fix = self._robust(kept + agree, dropped + reflections)
+        else:
+            fix.dropped = fix.dropped + reflections
+        fix.flagged = [Dropped(h, "reflection, kept: agrees with the fix") for h in agree]
+        self.previous, self._previous_cov = fix.position_mm, fix.cov_mm2
         return fix
+
+    def _refusal(self, kept, suspects, dropped) -> tuple[str, list[Dropped]]:
+        dropped = dropped + [Dropped(h, "reflection") for h in suspects]
+        try:
+            self._robust(kept, dropped)
+        except PoseRefused as exc:
+            return exc.reason, exc.dropped
+        raise AssertionError("unreachable: the clean hits were refused a moment ago")
+
+    def _rotation(self) -> np.ndarray:
+        return self.prior.rotation if self.prior is not None else self.setup.rotation
+
+    def _check(self, suspects: list[Hit], position, rotation, cov) -> tuple[list, list]:
+        """Split reflections into those within outlier_sigmas of a fix and the rest. The fix
+        must predict the hit's angle about as well as the hit measures it (within
+        SUSPECT_PREDICTION x sigma): a reflection the fix needs cannot be checked by it."""
+        agree, disagree = [], []
+        sigma = self.model.sigma_rad
+        for h in suspects:
+            point = position + rotation @ self.model.offsets[h.photo]
+            r, grad = self.model.residuals(point[None], np.array([h.laser]), np.array([h.phi_rad]))
+            predicted = np.sqrt(grad[0] @ cov @ grad[0])
+            spread = np.sqrt(sigma**2 + predicted**2)
+            ok = predicted <= SUSPECT_PREDICTION * sigma
+            ok = ok and abs(r[0]) <= self.settings.outlier_sigmas * spread
+            (agree if ok else disagree).append(h)
+        return agree, disagree
 
     def _seed(self, hits: list[Hit], dropped: list[Dropped]) -> np.ndarray:
         try:
@@ -269,7 +321,8 @@ class PoseSolver:
 
     def _robust(self, hits: list[Hit], dropped: list[Dropped]) -> PoseFix:
         s = self.settings
-        rotation = self.prior.rotation if self.prior is not None else self.setup.rotation
+        rotation = self._rotation()
+        prior = self._drifted_prior()
         while True:
             if len(hits) < 3:
                 raise PoseRefused(
@@ -284,7 +337,16 @@ class PoseSolver:
                     "determine the position",
                     dropped,
                 )
-            worst, score = _worst(sol, cov, self.model.sigma_rad)
+            mode = "position"
+            if s.orientation == "estimate" and sol.velocity is None:
+                mode, sol, cov = self._orient(hits, sol, cov, prior)
+            (worst, score), (other, second) = _worst(sol, cov, self.model.sigma_rad)
+            if score > s.outlier_sigmas and second > AMBIGUOUS * score:
+                raise PoseRefused(
+                    f"refused: hits {hits[worst].name} and {hits[other].name} disagree and the "
+                    "others cannot tell which is wrong",
+                    dropped,
+                )
             if score > s.outlier_sigmas and len(hits) > 3:
                 dropped = [*dropped, Dropped(hits[worst], f"residual {score:.1f} sigma")]
                 hits = hits[:worst] + hits[worst + 1 :]
@@ -297,45 +359,41 @@ class PoseSolver:
                 f"predicted std of {std:.1f} mm (> {s.max_std_mm:g} mm)",
                 dropped,
             )
-        fix = PoseFix(sol.t, cov[:3, :3], rotation, None, "position", hits, sol.residuals, dropped)
+        fix = PoseFix(sol.t, cov[:3, :3], sol.rotation, None, mode, hits, sol.residuals, dropped)
         if sol.velocity is not None:
             fix.velocity_mm_s = sol.velocity
             fix.velocity_cov = cov[3:6, 3:6]
-        elif s.orientation == "estimate":
-            fix = self._with_orientation(fix)
+        if mode != "position":
+            fix.orientation_cov_rad2 = cov[3:, 3:]
+            self.prior = Prior(sol.rotation, cov[3:, 3:])
         return fix
 
     def _fit(self, hits: list[Hit], seed: np.ndarray, rotation: np.ndarray) -> Solution:
         """The position-only solve (laser.motion overrides it with a moving receiver)."""
         return solve_hits(self.model, hits, seed, rotation)
 
-    def _with_orientation(self, fix: PoseFix) -> PoseFix:
-        """6-DoF where this fix's hits determine the orientation, else the carried one."""
+    def _orient(self, hits: list[Hit], sol: Solution, cov: np.ndarray, prior: Prior | None):
+        """-> (mode, solution, covariance): 6-DoF where this fix's hits determine the
+        orientation (mode "pose"), leaning on the carried orientation where they do not
+        ("pose, carried orientation"), else the position solve as it was."""
         s = self.settings
-        hits = fix.hits
-        lasers = {h.laser for h in hits}
-        own = None
-        if len(hits) >= s.min_pose_hits and len(lasers) == 3:
-            sol = solve_hits(self.model, hits, fix.position_mm, fix.rotation, orientation=True)
-            own = _cov(sol.info) if sol.converged else None
-        observable = own is not None and (
-            np.rad2deg(np.sqrt(np.max(np.linalg.eigvalsh(own[3:, 3:]))))
-            <= s.max_orientation_std_deg
-        )
-        prior = self._drifted_prior()
-        if not observable and prior is None:
-            return fix  # the setup's orientation, as known
-        sol = solve_hits(
-            self.model, hits, fix.position_mm, fix.rotation, orientation=True, prior=prior
-        )
-        cov = _cov(sol.info)
-        if cov is None or not sol.converged:
-            return fix
-        self.prior = Prior(sol.rotation, cov[3:, 3:])
-        mode = "pose" if observable else "pose, carried orientation"
-        return PoseFix(
-            sol.t, cov[:3, :3], sol.rotation, cov[3:, 3:], mode, hits, sol.residuals, fix.dropped
-        )
+        observable = False
+        if len(hits) >= s.min_pose_hits and len({h.laser for h in hits}) == 3:
+            own = solve_hits(self.model, hits, sol.t, sol.rotation, orientation=True)
+            own_cov = _cov(own.info) if own.converged else None
+            observable = own_cov is not None and (
+                np.rad2deg(np.sqrt(np.max(np.linalg.eigvalsh(own_cov[3:, 3:]))))
+                <= s.max_orientation_std_deg
+            )
+            if observable and prior is None:
+                return "pose", own, own_cov
+        if prior is None:
+            return "position", sol, cov  # the setup's orientation, as known
+        both = solve_hits(self.model, hits, sol.t, sol.rotation, orientation=True, prior=prior)
+        both_cov = _cov(both.info) if both.converged else None
+        if both_cov is None:
+            return "position", sol, cov
+        return ("pose" if observable else "pose, carried orientation"), both, both_cov
 
     def _drifted_prior(self) -> Prior | None:
         if self.prior is None:
@@ -344,12 +402,21 @@ class PoseSolver:
         return Prior(self.prior.rotation, self.prior.cov_rad2 + q * np.eye(3))
 
 
-def _worst(sol: Solution, cov: np.ndarray, sigma: float) -> tuple[int, float]:
-    """The hit with the largest standardised residual r / (sigma sqrt(1 - h_ii))."""
+def _scores(sol: Solution, cov: np.ndarray, sigma: float) -> np.ndarray:
+    """Standardised residuals r / (sigma sqrt(1 - h_ii)); 0 where h_ii = 1 (untestable).
+    Dropping hit i lowers the fit's chi-square by exactly score_i^2."""
     jac = sol.jac_hits
     lever = np.einsum("ij,jk,ik->i", jac, cov, jac) / sigma**2
     free = 1.0 - lever
     spread = sigma * np.sqrt(np.maximum(free, 1e-12))
-    score = np.where(free > 1e-6, np.abs(sol.residuals) / spread, 0.0)  # h_ii = 1: untestable
-    worst = int(np.argmax(score))
-    return worst, float(score[worst])
+    return np.where(free > 1e-6, np.abs(sol.residuals) / spread, 0.0)
+
+
+def _worst(sol: Solution, cov: np.ndarray, sigma: float) -> tuple[tuple, tuple]:
+    """-> ((index, score) of the largest standardised residual, the runner-up's): a runner-up
+    close to the worst means the outlier cannot be told apart."""
+    score = _scores(sol, cov, sigma)
+    order = np.argsort(score)[::-1]
+    other = int(order[1]) if len(order) > 1 else int(order[0])
+    second = float(score[other]) if len(order) > 1 else 0.0
+    return (int(order[0]), float(score[order[0]])), (other, second)

@@ -276,6 +276,164 @@ def run(quick: bool = False) -> int:
             mc <= MC_TARGET,
         )
     )
+    pose_figures(quick, results)
     print(json.dumps(results))
     sys.stdout.flush()
     return 0
+
+
+def _pair(pose: dict, eq53: dict) -> str:
+    def f(v):
+        return "-" if v is None else f"{v:.3f}"
+
+    return f"{f(pose['mean_mm'])}/{f(pose['max_mm'])} ({f(eq53['mean_mm'])}/{f(eq53['max_mm'])})"
+
+
+def _share(v) -> str:
+    return "-" if v is None else f"{100 * v:.1f} %"
+
+
+def pose_figures(quick: bool, results: dict) -> None:
+    """The pose solver's figures (dev.bench.laser_pose), each with Eq. 5.3's in brackets."""
+    from theodolite.dev.bench import laser_pose as lp
+    from theodolite.dev.demo.laser import arm_path
+    from theodolite.progress import bar
+
+    rng = np.random.default_rng(17)
+    print(_row("pose solver (Eq. 5.3 in brackets)", "mean/max mm", "", None))
+    if quick:
+        print(_row("arm path, CCPU Verilog (27 points)", "skipped (--quick)", "", None))
+    else:
+        arm = lp.arm_path_verilog(bar("arm path (Verilator)"))
+        results["arm_path"] = arm
+        ok = arm["pose"]["n"] == arm["points"] and arm["pose"]["mean_mm"] <= 0.10
+        ok = ok and arm["pose"]["max_mm"] <= 0.20
+        print(
+            _row(
+                "arm path, CCPU Verilog, noise-free, known R",
+                _pair(arm["pose"], arm["eq53"]),
+                "<= 0.10/0.20",
+                ok,
+            )
+        )
+    scenes = lp.coverage_scenes(40 if quick else 300, rng)
+    free = lp.noise_free(scenes, rng, bar("coverage points"))
+    results["coverage_noise_free"] = free
+    print(
+        _row(
+            f"{len(scenes)} points in coverage, noise-free, known R",
+            _pair(free["pose"], free["eq53"]),
+            "<= 0.10/0.20",
+            free["pose"]["mean_mm"] <= 0.10 and free["pose"]["max_mm"] <= 0.20,
+        )
+    )
+    sens = lp.orientation_sensitivity(scenes[:100], rng)
+    results["orientation_sensitivity"] = sens
+    for key, v in sens.items():
+        label = f"R off by {key.replace('_deg', '')} deg (position error)"
+        print(_row(label, f"{v['mean_mm']:.3f}/{v['max_mm']:.3f}", "", None))
+    obs = []
+    for edge in (30.0, 60.0, 100.0):
+        o = lp.orientation_observability(edge, 60 if quick else 600, rng, bar(f"{edge:g} mm"))
+        obs.append(o)
+        med = o["orientation_error_deg_median"]
+        text = f"{_share(o['observable_share'])}, " + ("-" if med is None else f"{med:.3f} deg")
+        print(_row(f"{edge:g} mm receiver: R observable, median error", text, "", None))
+        within = o["within_3_sigma_share"]
+        print(
+            _row(
+                f"  orientation within 3 sigma ({o['noisy_fixes']} fixes)",
+                _share(within),
+                ">= 99 %",
+                None if within is None else within >= 0.99,
+            )
+        )
+        est, known = (
+            o["position_mean_mm_estimated_orientation"],
+            o["position_mean_mm_known_orientation"],
+        )
+        if est is not None:
+            print(_row("  position, estimated R (known R)", f"{est:.3f} ({known:.3f})", "", None))
+    results["orientation_observability"] = obs
+    reps = {}
+    for name, sigma in (("thesis", None), ("typical", lp.typical_hit_sigma_rad())):
+        rep = lp.repeatability(200 if quick else 400, rng, sigma)
+        reps[name] = rep
+        std, ratio = rep["measured_std_mm"], rep["predicted_over_measured"]
+        print(
+            _row(
+                f"thesis geometry, {rep['sigma_deg']:.4f} deg/hit, std x/y/z",
+                "/".join(f"{v:.3f}" for v in std),
+                "0.185/0.112/0.335",
+                all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
+            )
+        )
+        print(
+            _row(
+                f"  predicted / measured std ({rep['fixes']} fixes)",
+                "/".join(f"{v:.2f}" for v in ratio),
+                "0.80-1.20",
+                all(0.8 <= r <= 1.2 for r in ratio),
+            )
+        )
+        eq53_std = "/".join(f"{v:.3f}" for v in rep["eq53_std_mm"])
+        print(_row("  Eq. 5.3 std x/y/z", eq53_std, "", None))
+    results["repeatability_thesis_geometry"] = reps
+    refl = lp.reflections(scenes, rng)
+    results["reflections"] = refl
+    print(
+        _row(
+            f"reflections in 10 % of windows ({refl['reflections']})",
+            f"{refl['flagged']} flagged",
+            "all",
+            refl["flagged"] == refl["reflections"],
+        )
+    )
+    print(
+        _row(
+            "  largest move of a fix (Eq. 5.3)",
+            f"{refl['max_move_sigma']:.2f} ({refl['eq53_max_move_sigma']:.0f}) sigma",
+            "<= 3 sigma",
+            refl["max_move_sigma"] <= 3.0,
+        )
+    )
+    print(_row("  refused (the only hit of a laser)", str(refl["refused"]), "", None))
+    occ = lp.occlusion(scenes[:100], rng)
+    results["occlusion"] = occ
+    print(
+        _row(
+            f"one photodiode blocked ({occ['cases']} cases): produced",
+            _share(occ["produced_share"]),
+            "",
+            None,
+        )
+    )
+    print(
+        _row(
+            "  produced within 3 sigma",
+            _share(occ["within_3_sigma_share_of_produced"]),
+            "",
+            None,
+        )
+    )
+    print(
+        _row(
+            "  refused with a reason",
+            f"{_share(occ['refused_share'])} ({occ['refused_with_reason']})",
+            "",
+            None,
+        )
+    )
+    at, length = lp.path_function(arm_path(400))
+    mot = lp.motion(at, length if not quick else 200.0, 100.0, rng)
+    results["motion_100mm_s"] = mot
+    print(
+        _row(
+            "100 mm/s along the arm path: motion-aware",
+            _pair(mot["motion"], mot["eq53"]),
+            "mean <= 1 mm",
+            mot["motion"]["mean_mm"] <= 1.0,
+        )
+    )
+    per_fix = mot["per_fix"]
+    print(_row("  per-fix solver", f"{per_fix['mean_mm']:.3f}/{per_fix['max_mm']:.3f}", "", None))

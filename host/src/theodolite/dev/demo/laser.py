@@ -9,7 +9,10 @@ of `theodolite.dev.ccpu_sim.simulate` (the bench behind `theodolite laser simula
 
 The path runs under Verilator, which fits 27 full-scale fixes in the demo's budget; one point
 runs again under Icarus, the simulator of record, and must send the same UART bytes at the
-same times (docs/hdl-simulators.md).
+same times (docs/hdl-simulators.md). Each point's UART bytes go through the host pipeline
+twice: the pose solver (every photodiode hit, the scene's orientation known as a calibrated
+mount knows it) and Eq. 5.3, side by side. Runs are cached by their request and the sources
+that make them (`cached_simulate`), so `theodolite bench laser` reuses the demo's.
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ class LaserConfig:
     tracking_lines: int | None = None
     seed: int = 1
     jobs: int = 2  # simulator processes at once (the demo's budget is for 2 cores)
+    reuse_runs: bool = False  # take a path point's stored run (same request and sources)
 
     @property
     def scale(self) -> str:
@@ -115,8 +119,83 @@ def build(cfg: LaserConfig, logs: Path) -> str:
     return "built: " + ", ".join(done)
 
 
-def _submit(pool: Executor, req: SimRequest, log: Path) -> Future:
-    return pool.submit(simulate, req, log, True)  # prebuilt by build()
+def _sources_digest() -> str:
+    """What a run's bytes depend on besides its request: the RTL, the bench and the scene."""
+    import hashlib
+    import inspect
+
+    from theodolite.dev import checkout
+    from theodolite.laser import scene
+
+    tree = checkout.find("the CCPU simulator")
+    h = hashlib.sha256(inspect.getsource(scene).encode())
+    files = sorted((tree.fpga_dir / "rtl").glob("*.v")) + sorted((tree.sim_hdl / "hdl").glob("*.v"))
+    files += sorted((tree.sim_hdl / "theodolite_hdl").glob("*.py"))
+    for path in files:
+        h.update(path.name.encode() + path.read_bytes())
+    return h.hexdigest()
+
+
+def _cache_path(req: SimRequest) -> Path:
+    import hashlib
+    import json
+    from dataclasses import asdict
+
+    from theodolite.dev import checkout
+
+    key = json.dumps(asdict(req), sort_keys=True) + _sources_digest()
+    name = hashlib.sha256(key.encode()).hexdigest()[:24]
+    return checkout.find("the CCPU simulator").sim_hdl / "sim_build" / "ccpu-run-cache" / name
+
+
+def cached_simulate(
+    req: SimRequest, log: Path | None = None, prebuilt: bool = False, reuse: bool = False
+) -> dict:
+    """simulate(), storing the result; reuse: the stored result of the same request on the
+    same sources instead, when there is one (the bench; the demo always runs the Verilog)."""
+    import json
+
+    from theodolite.fileio import atomic_write_text
+
+    path = _cache_path(req).with_suffix(".json")
+    if reuse and path.exists():
+        result = json.loads(path.read_text())
+        result["cached"] = True
+        return result
+    result = simulate(req, log, prebuilt)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, json.dumps(result))
+    result["cached"] = False
+    return result
+
+
+def _submit(pool: Executor, req: SimRequest, log: Path, reuse: bool = False) -> Future:
+    return pool.submit(cached_simulate, req, log, True, reuse)  # prebuilt by build()
+
+
+def pose_estimate(req: SimRequest, r: dict) -> dict:
+    """The pose solver on a run's UART bytes (the scene's setup: orientation known), its last
+    fix against the receiver's reference point."""
+    from theodolite.laser.pipeline import EstimatorSettings, fixes_from_chunks
+    from theodolite.laser.scene import Scene
+
+    scene = Scene(req.scene_config())
+    chunks = [(t, bytes.fromhex(data)) for t, data in r["rx"]]
+    fixes = [
+        f
+        for f in fixes_from_chunks(scene.setup(), chunks, EstimatorSettings("pose"))
+        if f["position_mm"]
+    ]
+    if not fixes:
+        return {"pose_mm": None, "pose_error_mm": None, "pose_std_mm": None, "pose_hits": 0}
+    fix = fixes[-1]
+    truth = scene.reference_point_mm()
+    return {
+        "pose_mm": fix["position_mm"],
+        "pose_error_mm": float(np.linalg.norm(np.asarray(fix["position_mm"]) - truth)),
+        "pose_std_mm": fix["std_mm"],
+        "pose_hits": fix["hits"],
+    }
 
 
 def start_side_runs(cfg: LaserConfig, pool: Executor, logs: Path) -> dict[str, Future]:
@@ -156,13 +235,18 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
     results: dict[int, dict] = {}
 
     def record(k: int, r: dict) -> None:
+        r.update(pose_estimate(requests[k], r))
         results[k] = r
-        err = "no fix" if not r["estimates"] else f"error {r['mean_error_mm']:.2f} mm"
+        err = "no fix" if r["pose_error_mm"] is None else f"error {r['pose_error_mm']:.3f} mm"
+        if r["estimates"]:
+            err += f" (Eq. 5.3 {r['mean_error_mm']:.2f} mm)"
         pos = _fmt(requests[k].position_mm)
-        log(f"  point {k + 1:2}/{len(requests)} at {pos}: {err} ({len(results)} done)")
+        cached = ", cached" if r.get("cached") else ""
+        log(f"  point {k + 1:2}/{len(requests)} at {pos}: {err} ({len(results)} done{cached})")
 
     futures = {
-        _submit(pool, req, logs / f"point-{k + 1:02}.log"): k for k, req in enumerate(requests)
+        _submit(pool, req, logs / f"point-{k + 1:02}.log", cfg.reuse_runs): k
+        for k, req in enumerate(requests)
     }
     for fut in as_completed(futures):
         record(futures[fut], fut.result())
@@ -173,8 +257,12 @@ def run_path(cfg: LaserConfig, log, pool: Executor, logs: Path) -> dict:
             {
                 "point": k + 1,
                 "truth_mm": list(req.position_mm),
-                "measured_mm": r["estimates"][0] if r["estimates"] else None,
-                "error_mm": r["mean_error_mm"],
+                "pose_mm": r["pose_mm"],
+                "pose_error_mm": r["pose_error_mm"],
+                "pose_std_mm": r["pose_std_mm"],
+                "pose_hits": r["pose_hits"],
+                "eq53_mm": r["estimates"][0] if r["estimates"] else None,
+                "eq53_error_mm": r["mean_error_mm"],
                 "ccpu_error_mm": r["ccpu_mean_error_mm"],
                 "frames": r["frames"],
                 "crc_errors": r["crc_errors"],
@@ -224,35 +312,56 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{v:7.1f}" for v in p) + ")"
 
 
+def _mean_max(values) -> tuple[float | None, float | None]:
+    v = [x for x in values if x is not None]
+    return (float(np.mean(v)), float(np.max(v))) if v else (None, None)
+
+
+def _mm(value, digits: int) -> str:
+    return "" if value is None else f"{value:.{digits}f}"
+
+
 def path_table(cfg: LaserConfig, result: dict, out) -> str:
     rows = []
     for p in result["points"]:
-        m = p["measured_mm"]
         rows.append(
             [
                 str(p["point"]),
                 _fmt(p["truth_mm"]),
-                _fmt(m) if m else "no fix",
-                f"{p['error_mm']:.2f}" if p["error_mm"] is not None else "",
-                f"{p['ccpu_error_mm']:.2f}" if p["ccpu_error_mm"] is not None else "",
+                _fmt(p["pose_mm"]) if p["pose_mm"] else "no fix",
+                _mm(p["pose_error_mm"], 3),
+                _fmt(p["eq53_mm"]) if p["eq53_mm"] else "no fix",
+                _mm(p["eq53_error_mm"], 2),
+                _mm(p["ccpu_error_mm"], 3),
                 str(p["crc_errors"]),
             ]
         )
-    errs = [p["error_mm"] for p in result["points"] if p["error_mm"] is not None]
-    result["fixes"] = len(errs)
-    result["mean_error_mm"] = float(np.mean(errs)) if errs else None
-    result["max_error_mm"] = float(np.max(errs)) if errs else None
-    ccpu = [p["ccpu_error_mm"] for p in result["points"] if p["ccpu_error_mm"] is not None]
-    result["ccpu_mean_error_mm"] = float(np.mean(ccpu)) if ccpu else None
+    points = result["points"]
+    result["fixes"] = sum(p["pose_error_mm"] is not None for p in points)
+    result["mean_error_mm"], result["max_error_mm"] = _mean_max(p["pose_error_mm"] for p in points)
+    result["eq53_fixes"] = sum(p["eq53_error_mm"] is not None for p in points)
+    eq53 = _mean_max(p["eq53_error_mm"] for p in points)
+    result["eq53_mean_error_mm"], result["eq53_max_error_mm"] = eq53
+    result["ccpu_mean_error_mm"], _ = _mean_max(p["ccpu_error_mm"] for p in points)
     data = {k: v for k, v in result.items() if k != "first_point_rx"}
     return write_table(
         out,
         "arm_path",
         f"CCPU Verilog ({cfg.simulator}) along a {cfg.points}-point arm path (thesis Section "
-        f"6.4), one acquisition fix per point, {cfg.scale} "
-        "(error: against the receiver centroid; CCPU error: against the ideal Eq. 5.3 point of "
-        "the same tetrahedral receiver)",
-        ["point", "true (mm)", "measured (mm)", "error (mm)", "CCPU error (mm)", "CRC errors"],
+        f"6.4), one acquisition fix per point, {cfg.scale}; errors against the receiver's "
+        "reference point (its centroid). Pose: every photodiode hit in one solve, orientation "
+        "known. Eq. 5.3: the thesis's weighted angles from the same bytes. CCPU error: Eq. 5.3 "
+        "against the ideal Eq. 5.3 point of the same receiver (the CCPU's own share)",
+        [
+            "point",
+            "true (mm)",
+            "pose (mm)",
+            "pose error (mm)",
+            "Eq. 5.3 (mm)",
+            "Eq. 5.3 error (mm)",
+            "CCPU error (mm)",
+            "CRC errors",
+        ],
         rows,
         data,
     )
@@ -269,18 +378,22 @@ def path_plot(result: dict, path, baseline_mm: float) -> None:
     from theodolite.fileio import atomic_write_bytes
 
     truth = np.array([p["truth_mm"] for p in result["points"]])
-    meas = np.array([p["measured_mm"] for p in result["points"] if p["measured_mm"]])
     fig = plt.figure(figsize=(7, 5.5))
     ax = fig.add_subplot(projection="3d")
     ax.plot(truth[:, 0], truth[:, 1], truth[:, 2], "-o", ms=3, label="true path")
-    if len(meas):
-        ax.plot(meas[:, 0], meas[:, 1], meas[:, 2], "x--", ms=5, label="measured (CCPU)")
+    for key, style, label in (
+        ("pose_mm", "+:", "pose solver"),
+        ("eq53_mm", "x--", "Eq. 5.3"),
+    ):
+        meas = np.array([p[key] for p in result["points"] if p[key]])
+        if len(meas):
+            ax.plot(meas[:, 0], meas[:, 1], meas[:, 2], style, ms=5, label=f"{label} (CCPU)")
     half = baseline_mm / 2
     ax.scatter([0, 0, 0], [-half, 0, half], [0, 0, 0], marker="^", c="r", label="lasers A, D, C")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
-    ax.set_title("arm path: true vs measured (thesis Fig. 6-11)")
+    ax.set_title("arm path: true, pose solver and Eq. 5.3 (thesis Fig. 6-11)")
     ax.legend(fontsize=8)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")

@@ -212,6 +212,8 @@ def _laser(steps: Steps, cfg: laser.LaserConfig, out: Path, headline: dict) -> N
             headline["laser_mean_error_mm"] = result["mean_error_mm"]
             headline["laser_max_error_mm"] = result["max_error_mm"]
             headline["laser_ccpu_mean_error_mm"] = result["ccpu_mean_error_mm"]
+            headline["laser_eq53_mean_error_mm"] = result["eq53_mean_error_mm"]
+            headline["laser_eq53_max_error_mm"] = result["eq53_max_error_mm"]
 
         def tracking():
             r = laser.tracking_result(side["tracking"], cfg)
@@ -282,10 +284,13 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
         )
     if headline.get("laser_mean_error_mm") is not None:
         lines.append(
-            f"- arm path: {headline['laser_fixes']} fixes, position error mean "
-            f"{headline['laser_mean_error_mm']:.2f} mm, max {headline['laser_max_error_mm']:.2f} "
-            f"mm (CCPU alone vs ideal Eq. 5.3: {headline['laser_ccpu_mean_error_mm']:.2f} mm mean;"
-            " the rest is the tetrahedral receiver's own Eq. 5.3 bias, docs/laser-scene-model.md)."
+            f"- arm path: {headline['laser_fixes']} fixes, pose solver error mean "
+            f"{headline['laser_mean_error_mm']:.3f} mm, max {headline['laser_max_error_mm']:.3f} "
+            f"mm (target <= 0.10 / 0.20); Eq. 5.3 from the same bytes: mean "
+            f"{headline['laser_eq53_mean_error_mm']:.2f} mm, max "
+            f"{headline['laser_eq53_max_error_mm']:.2f} mm (CCPU alone vs ideal Eq. 5.3: "
+            f"{headline['laser_ccpu_mean_error_mm']:.2f} mm mean; the rest is the tetrahedral "
+            "receiver's own Eq. 5.3 bias, docs/laser-scene-model.md)."
             f" Simulated in {headline['laser_simulator']} at {headline['laser_scale']}"
         )
     if headline.get("revs_per_fix_tracking") is not None:
