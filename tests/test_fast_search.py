@@ -64,10 +64,9 @@ def test_search_objective_matches_the_float64_objective(mode):
     params = np.random.default_rng(1).uniform(0, 2, size=(500, k))
     params[:2, :3] = 0  # eta1..3 off: some samples may see no sensor at all
     exact = model.Objective(angles, s, mode, dtype=np.float64)(params)
-    for threads in (1, 2):
-        np.testing.assert_allclose(
-            SearchObjective(angles, s, mode, threads)(params), exact, rtol=2e-5
-        )
+    one, two = (SearchObjective(angles, s, mode, threads)(params) for threads in (1, 2))
+    np.testing.assert_allclose(one, exact, rtol=2e-5)
+    np.testing.assert_array_equal(one, two)  # the thread count changes nothing
 
 
 def test_dark_samples_fall_back_to_the_exact_objective():

@@ -7,7 +7,8 @@ matrix product of the coefficients with a (10, M) basis), but:
 - blocks of BLOCK_ELEMENTS errors in four float32 arrays allocated once per thread (fresh
   arrays of this size come from mmap and page-fault on every block), with few enough rows
   that OpenBLAS runs each product on one thread (its threads stall on a busy machine);
-- optionally two threads over the blocks (numpy releases the GIL in ufuncs and BLAS).
+- both cores by default: each of DEFAULT_THREADS threads scores a share of whole blocks
+  (numpy releases the GIL in ufuncs and BLAS); the result does not depend on the count.
 A weight set with a sample whose sums are both zero (0/0) is scored again by the exact
 model.Objective, which counts it as an estimate of 0 deg. Reported figures never come from
 here: calibrate and evaluate score with the kernel or the float64 model.
@@ -15,6 +16,7 @@ here: calibrate and evaluate score with the kernel or the float64 model.
 
 from __future__ import annotations
 
+import os
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -25,12 +27,13 @@ from theodolite.bearing import fastatan, model
 BLOCK_ELEMENTS = 51_200  # errors per block: 128 rows of M = 400
 MAX_BLAS_MNK = 262_144  # OpenBLAS runs sgemm single-threaded up to 4 x 65536 M*N*K
 PSI32 = model.PSI_FRONT_RAD.astype(np.float32)
+DEFAULT_THREADS = min(2, os.cpu_count() or 1)
 
 
 class SearchObjective:
     """params (N, K) -> J (N,) in deg^2, float32, for selection in the GA."""
 
-    def __init__(self, angles_deg, intensities, mode: str, threads: int = 1):
+    def __init__(self, angles_deg, intensities, mode: str, threads: int = DEFAULT_THREADS):
         if threads < 1:
             raise ValueError("threads must be >= 1")
         self.exact = model.Objective(angles_deg, intensities, mode)

@@ -240,7 +240,8 @@ def run(args: CalibrationBench) -> int:
     engine = ev_mod.resolve_engine(args.engine)
     data = paper_data(PAPER_ROBOT_SEED)
     exact = model.Objective(data.angle_deg, data.intensities, "eta")
-    search = SearchObjective(data.angle_deg, data.intensities, "eta")
+    search = SearchObjective(data.angle_deg, data.intensities, "eta")  # as calibrate runs it
+    single = SearchObjective(data.angle_deg, data.intensities, "eta", threads=1)
     level, svml = simd_level()
     print(f"paper protocol: robot {PAPER_ROBOT_SEED}, M = {data.size}, eta mode, Table 2 GA")
     print(
@@ -248,10 +249,10 @@ def run(args: CalibrationBench) -> int:
         + ("(arctan2 vectorised, SVML)" if svml else f"(no {SVML_LEVEL}: arctan2 is scalar)")
     )
     ga_min, ga_med, ga_result = _time_ga(search)
-    ga2_min, ga2_med, _ = _time_ga(SearchObjective(data.angle_deg, data.intensities, "eta", 2))
+    ga1_min, ga1_med, _ = _time_ga(single)
     one = np.ones((1, 5))
-    exact_us, search_us = _per_call_us(exact, one), _per_call_us(search, one)
-    deap_objective = exact if exact_us <= search_us else search
+    exact_us, search_us = _per_call_us(exact, one), _per_call_us(single, one)
+    deap_objective = exact if exact_us <= search_us else single
     deap_start = time.perf_counter()
     deap_j = deap_ga(
         deap_objective, 5, ga.GAConfig(), args.deap_repeats, args.seed, progress.bar("deap")
@@ -262,16 +263,18 @@ def run(args: CalibrationBench) -> int:
     exact64 = model.Objective(data.angle_deg, data.intensities, "eta", dtype=np.float64)
     ga_rms = float(np.sqrt(exact64(ga_result.best_params)[0]))  # the search's J is float32
     lsq_rms = np.sqrt(lsq_fit.j)
-    speedup = deap_s / ga_min
+    speedup, speedup1 = deap_s / ga_min, deap_s / ga1_min
+    threads = f"{search.threads} thread{'s' if search.threads > 1 else ''}"
     note = f" (ran {args.deap_repeats}, scaled to 100)" if scaled else ""
     print(f"{'':28}{'time':>12}{'target':>12}{'best RMS (deg)':>16}")
     target = f"<= {GA_TARGET_S:g} s"
-    print(f"{'theodolite GA (min of 3)':28}{ga_min:11.3f}s{target:>12}{ga_rms:16.4f}")
-    print(f"{'theodolite GA (median)':28}{ga_med:11.3f}s")
-    print(f"{'  2 threads (min of 3)':28}{ga2_min:11.3f}s")
-    print(f"{'  2 threads (median)':28}{ga2_med:11.3f}s")
+    print(f"{f'GA, {threads} (min of 3)':28}{ga_min:11.3f}s{target:>12}{ga_rms:16.4f}")
+    print(f"{'  median':28}{ga_med:11.3f}s")
+    print(f"{'GA, 1 thread (min of 3)':28}{ga1_min:11.3f}s")
+    print(f"{'  median':28}{ga1_med:11.3f}s")
     print(f"{'DEAP, same operators':28}{deap_s:11.3f}s{'':12}{np.sqrt(deap_j):16.4f}{note}")
-    print(f"{'speed-up (1 thread)':28}{speedup:11.1f}x{f'>= {SPEEDUP_TARGET:g}x':>12}")
+    print(f"{f'speed-up, {threads}':28}{speedup:11.1f}x{f'>= {SPEEDUP_TARGET:g}x':>12}")
+    print(f"{'speed-up, 1 thread':28}{speedup1:11.1f}x")
     print(
         f"DEAP calls the {'arctan2' if deap_objective is exact else 'fast'} objective, the "
         f"quicker for one individual: {exact_us:.1f} us (arctan2) vs {search_us:.1f} us (fast)"
@@ -289,8 +292,10 @@ def run(args: CalibrationBench) -> int:
     fields = {
         "ga_s": f"{ga_min:.3f}",
         "ga_median_s": f"{ga_med:.3f}",
-        "ga2_s": f"{ga2_min:.3f}",
-        "ga2_median_s": f"{ga2_med:.3f}",
+        "ga_threads": search.threads,
+        "ga1_s": f"{ga1_min:.3f}",
+        "ga1_median_s": f"{ga1_med:.3f}",
+        "speedup1": f"{speedup1:.1f}",
         "simd": level,
         "deap_s": f"{deap_s:.3f}",
         "deap_scaled": int(scaled),
