@@ -44,20 +44,28 @@ FOUND = [  # (command, argument, kind): each gave a traceback, a clobbered input
     ("bearing", "info", "port", "port busy"),
     ("bearing", "upload", "port", "port vanish on SET_WEIGHTS"),
     ("bearing", "upload", "port", "port vanish on GET_WEIGHTS"),
+    ("bearing", "collect", "port", "port bad-counts"),  # wrote 65535 into the CSV
+    ("bearing", "collect", "port", "port vanish on READ_RAW"),
+    ("bearing", "watch", "port", "port vanish on STREAM"),
+    ("bearing", "info", "port", "port stream"),  # waited for ever while BEARINGs came
+    ("laser", "track", "log", "same as --setup"),
+    ("sim", "demo", "heterogeneity", "value inf"),
 ]
 
 
-@pytest.mark.parametrize("group,command,dest,kind", FOUND, ids=[" ".join(f) for f in FOUND])
-def test_a_case_the_campaign_found_stays_fixed(group, command, dest, kind):
-    bad = next(
-        b
-        for b in host.all_cases()
-        if b.cmd == (group, command) and b.dest == dest and b.kind == kind
-    )
-    outcome = host.run_case(bad, 1)
-    assert outcome.problems == [], outcome.stderr
-    if bad.must_refuse:
-        assert outcome.code == bad.expect
+def test_the_cases_the_campaign_found_stay_fixed():
+    from concurrent.futures import ThreadPoolExecutor
+
+    cases = host.all_cases()
+    chosen = [next(b for b in cases if (*b.cmd, b.dest, b.kind) == found) for found in FOUND]
+    with ThreadPoolExecutor(host.WORKERS) as pool:  # each case is its own process
+        outcomes = list(pool.map(lambda b: host.run_case(b, 1), chosen))
+    failed = {
+        b.describe(): (o.problems, o.stderr[-300:])
+        for b, o in zip(chosen, outcomes, strict=True)
+        if o.problems or (b.must_refuse and o.code != b.expect)
+    }
+    assert failed == {}
 
 
 def test_an_upload_cut_off_says_whether_the_weights_were_committed():

@@ -330,8 +330,9 @@ def bad_values(cmd: Command) -> Iterator[Bad]:
             for req in VANISH_ON.get(cmd.name, ()):
                 yield Bad(cmd.key, d, f"port vanish on {req}", EXIT_DEVICE)
         elif r in ("xyz", "sigma"):
+            sim_only = cmd.key == ("laser", "track")  # --position: read with --sim only
             for v in ("nan,0,0", "1,2", "x"):
-                yield Bad(cmd.key, d, f"value {v}", EXIT_INPUT)
+                yield Bad(cmd.key, d, f"value {v}", EXIT_INPUT, must_refuse=not sim_only)
         elif r == "serve":
             for v in ("notaport", "99999", "203.0.113.1:1"):  # the last: not our address
                 yield Bad(cmd.key, d, f"value {v}", EXIT_INPUT)
@@ -549,9 +550,9 @@ def run_case(bad: Bad, seed: int) -> Outcome:
 
 
 def _judge(o: Outcome, bad: Bad, long: bool, before, after, argv) -> None:
-    err_lines = [  # ours, or argparse's "usage: ..." then "theodolite ...: error: ..."
-        ln for ln in o.stderr.splitlines() if ln.startswith("error:") or ": error: " in ln
-    ]
+    # ours, or argparse's "theodolite ...: error: ..."; a prompt answered from a pipe
+    # leaves the message on the prompt's line (a terminal would echo the newline)
+    err_lines = [ln for ln in o.stderr.splitlines() if "error: " in ln]
     if "Traceback" in o.stderr:
         last = o.stderr.strip().splitlines()[-1]
         o.problems.append(f"traceback: {last}")
@@ -576,23 +577,24 @@ def _judge(o: Outcome, bad: Bad, long: bool, before, after, argv) -> None:
 
 @campaign("host-input", number=5, title="bad input to every theodolite command")
 def run(seed: int, scale: Scale) -> CampaignResult:
+    from concurrent.futures import ThreadPoolExecutor
+
     cases = all_cases()
     result = CampaignResult()
+    seeds = list(result.case_seeds(seed, scale, full=len(cases), small=SMALL_CASES))
     tracebacks = 0
-    for case_seed in result.case_seeds(seed, scale, full=len(cases), small=SMALL_CASES):
-        bad = cases[case_seed % len(cases)]
-        outcome = run_case(bad, case_seed)
-        tracebacks += any(p.startswith("traceback") for p in outcome.problems)
-        detail = "; ".join(outcome.problems) or (
-            f"exit {outcome.code}: {outcome.stderr.strip().splitlines()[-1][:120]}"
-            if outcome.stderr.strip()
-            else f"exit {outcome.code}"
-        )
-        result.record(
-            Case(case_seed, bad.describe(), detail),
-            failed=bool(outcome.problems),
-            score=outcome.seconds,
-        )
+    with ThreadPoolExecutor(WORKERS) as pool:  # each case is its own process
+        outcomes = pool.map(lambda s: (s, run_case(cases[s % len(cases)], s)), seeds)
+        for case_seed, outcome in outcomes:
+            bad = cases[case_seed % len(cases)]
+            tracebacks += any(p.startswith("traceback") for p in outcome.problems)
+            last = outcome.stderr.strip().splitlines()[-1][:120] if outcome.stderr.strip() else ""
+            detail = "; ".join(outcome.problems) or f"exit {outcome.code}: {last}"
+            result.record(
+                Case(case_seed, bad.describe(), detail),
+                failed=bool(outcome.problems),
+                score=outcome.seconds,
+            )
     result.figures["host_cases"] = result.cases
     result.figures["tracebacks"] = tracebacks
     result.rows.append(("commands", str(len({c.cmd for c in cases}))))
@@ -600,3 +602,4 @@ def run(seed: int, scale: Scale) -> CampaignResult:
 
 
 SMALL_CASES = 12  # make test's share: a few seconds per case (one Python start each)
+WORKERS = 2  # cases at a time (the machine's cores)
