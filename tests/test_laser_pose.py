@@ -207,3 +207,20 @@ def test_replay_of_the_shipped_session_with_the_pose_solver_removes_the_bias():
     assert abs(logged[0]["position_mm"][0] - 1000.0) > 5.0  # it logged Eq. 5.3 fixes
     first = json.loads(out.getvalue().splitlines()[0])
     assert np.linalg.norm(np.asarray(first["position_mm"]) - [1000.0, 0.0, 0.0]) < 0.1
+
+
+def test_setup_keeps_orientation_and_reference_and_reads_older_files():
+    from theodolite.laser.setup import Setup, SetupError, dump_setup, parse_setup
+
+    old = dump_setup(Setup()).replace("orientation_deg = [0.0, 0.0, 0.0]", "")
+    assert "orientation_deg" not in old.split("[receiver]")[1].split("[workspace]")[0]
+    plain = parse_setup(old, "old.toml")
+    np.testing.assert_allclose(plain.rotation, np.eye(3))
+    np.testing.assert_allclose(plain.reference_point_mm, 0.0, atol=1e-12)
+    turned = Setup().with_changes(orientation_deg=(10.0, -20.0, 30.0), reference_mm=(1.0, 2.0, 3.0))
+    again = parse_setup(dump_setup(turned), "turned.toml")
+    assert again.orientation_deg == (10.0, -20.0, 30.0) and again.reference_mm == (1.0, 2.0, 3.0)
+    np.testing.assert_allclose(to_euler_deg(again.rotation), (10.0, -20.0, 30.0))
+    bad = dump_setup(Setup()).replace("orientation_deg = [0.0, 0.0, 0.0]", "orientation_deg = [1]")
+    with pytest.raises(SetupError, match=r"bad.toml: line \d+: receiver.orientation_deg must be 3"):
+        parse_setup(bad, "bad.toml")

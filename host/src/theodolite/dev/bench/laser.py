@@ -316,7 +316,7 @@ def pose_figures(quick: bool, results: dict) -> None:
                 ok,
             )
         )
-    scenes = lp.coverage_scenes(40 if quick else 300, rng)
+    scenes = lp.coverage_scenes(20 if quick else 300, rng)
     free = lp.noise_free(scenes, rng, bar("coverage points"))
     results["coverage_noise_free"] = free
     print(
@@ -334,7 +334,7 @@ def pose_figures(quick: bool, results: dict) -> None:
         print(_row(label, f"{v['mean_mm']:.3f}/{v['max_mm']:.3f}", "", None))
     obs = []
     for edge in (30.0, 60.0, 100.0):
-        o = lp.orientation_observability(edge, 60 if quick else 600, rng, bar(f"{edge:g} mm"))
+        o = lp.orientation_observability(edge, 20 if quick else 600, rng, bar(f"{edge:g} mm"))
         obs.append(o)
         med = o["orientation_error_deg_median"]
         text = f"{_share(o['observable_share'])}, " + ("-" if med is None else f"{med:.3f} deg")
@@ -357,7 +357,7 @@ def pose_figures(quick: bool, results: dict) -> None:
     results["orientation_observability"] = obs
     reps = {}
     for name, sigma in (("thesis", None), ("typical", lp.typical_hit_sigma_rad())):
-        rep = lp.repeatability(200 if quick else 400, rng, sigma)
+        rep = lp.repeatability(50 if quick else 400, rng, sigma)
         reps[name] = rep
         std, ratio = rep["measured_std_mm"], rep["predicted_over_measured"]
         print(
@@ -425,7 +425,7 @@ def pose_figures(quick: bool, results: dict) -> None:
         )
     )
     at, length = lp.path_function(arm_path(400))
-    mot = lp.motion(at, length if not quick else 200.0, 100.0, rng)
+    mot = lp.motion(at, length if not quick else 100.0, 100.0, rng)
     results["motion_100mm_s"] = mot
     print(
         _row(
