@@ -24,9 +24,18 @@ def test_no_corrupted_frame_becomes_a_fix_and_intact_frames_decode():
     assert result.figures["link_bad_fixes"] == 0
 
 
-def test_a_forged_frame_would_be_counted():
-    """The comparison can fail: a clean stream with one frame replaced by another valid
-    frame is reported as forged."""
+def test_a_forged_frame_would_be_counted(monkeypatch):
+    """The comparison can fail: a valid frame the clean stream does not hold (as corruption
+    that passed the CRC would be) is counted as forged."""
+    from theodolite.protocol import messages
+    from theodolite.protocol.ccpu_spec import PROTOCOL
+    from theodolite.protocol.slip import encode_frame
+
+    layout = next(m for m in PROTOCOL.messages if m.name == "CAPTURE").to_host
+    fields = {f.name: (1,) * f.count if f.count > 1 else 1 for f in layout.fields}
+    forged = encode_frame(messages.encode(PROTOCOL, "CAPTURE", "to_host", 200, **fields))
     setup, chunks = link._session()
-    r = link.run_case(setup, chunks, 0.0, 1)
-    assert r["forged_frames"] == 0 and r["decoded_intact"] == r["intact"] == r["frames"]
+    clean = link.run_case(setup, chunks, 0.0, 1)
+    assert clean["forged_frames"] == 0 and clean["decoded_intact"] == clean["intact"]
+    monkeypatch.setattr(link, "corrupt", lambda data, rate, rng: (data + forged, set()))
+    assert link.run_case(setup, chunks, 0.0, 1)["forged_frames"] == 1

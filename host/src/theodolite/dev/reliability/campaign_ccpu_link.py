@@ -21,18 +21,24 @@ from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, cam
 from theodolite.laser.pipeline import Pipeline
 from theodolite.laser.session_log import read_log
 from theodolite.laser.setup import parse_setup
+from theodolite.protocol.ccpu_spec import PROTOCOL
+from theodolite.protocol.slip import FrameDecoder
 
 RATES = (1e-4, 1e-3, 1e-2)
+REPEATS = {"full": 10, "small": 1, "one": 10}  # the session replayed this many times a case
 INTACT_TARGET = 0.99  # at 1e-3
 TARGET_RATE = 1e-3
 
 
-def _session() -> tuple[str, list[tuple[float, bytes]]]:
+def _session(repeats: int = 1) -> tuple[str, list[tuple[float, bytes]]]:
+    """The shipped session's setup and chunks, played `repeats` times one after another."""
     from theodolite import examples
 
     log = next(p for p in examples.files() if p.name == "ccpu-session.ndjson")
     header, chunks = read_log(log)
-    return header["setup"], list(chunks)
+    once = list(chunks)
+    span = once[-1][0] - once[0][0] + 1.0
+    return header["setup"], [(t + k * span, d) for k in range(repeats) for t, d in once]
 
 
 def corrupt(data: bytes, rate: float, rng: random.Random) -> tuple[bytes, set[int]]:
@@ -72,12 +78,15 @@ class _Recorder(Pipeline):
 
 
 def _frame_spans(stream: bytes) -> list[tuple[int, int]]:
-    """(start, end) of every END-delimited frame body in a clean stream."""
+    """(start END, end END) of every frame of a clean stream that decodes (the recorded
+    stream holds a few that do not, clean: they are no intact frames to lose)."""
     spans, start = [], None
     for i, b in enumerate(stream):
         if b == 0xC0:
             if start is not None and i > start + 1:
-                spans.append((start, i))
+                frame = FrameDecoder(PROTOCOL.max_payload).feed(stream[start : i + 1])
+                if any(isinstance(e, bytes) for e in frame):
+                    spans.append((start, i))
             start = i
     return spans
 
@@ -113,12 +122,12 @@ def run_case(setup_text: str, chunks, rate: float, seed: int) -> dict:
 
 @campaign("ccpu-link", number=3, title="corrupted CCPU link through the host decoder and pipeline")
 def run(seed: int, scale: Scale) -> CampaignResult:
-    setup_text, chunks = _session()
+    setup_text, chunks = _session(REPEATS[scale])
     result = CampaignResult()
     bad_total = 0
     worst_share = {r: 1.0 for r in RATES}
     frames_total = repaired = 0
-    for case_seed in result.case_seeds(seed, scale, full=300, small=6):
+    for case_seed in result.case_seeds(seed, scale, full=150, small=6):
         rate = RATES[case_seed % len(RATES)]
         r = run_case(setup_text, chunks, rate, case_seed)
         share = r["decoded_intact"] / r["intact"] if r["intact"] else 1.0
