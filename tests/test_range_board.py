@@ -114,3 +114,30 @@ def test_a_bad_correction_is_refused_and_nothing_is_written(firmware_build, tmp_
             assert exc.value.code == err["OUT_OF_RANGE"]
         assert vb.eeprom_bytes() == before
         assert c.correction_state()[0] == "DEFAULTS"
+
+
+def test_range_is_bit_exact_with_the_firmware_on_random_vectors(
+    firmware_build, kernel_library, tmp_path
+):
+    """Injected counts (the virtual board's set_raw) of every magnitude: the firmware's
+    corrected angle, range and range status equal the host's for each reported set."""
+    rng = np.random.default_rng(21)
+    with _board(firmware_build, tmp_path / "e.bin") as vb, MonaClient.open(vb.port) as c:
+        c.handshake()
+        c.set_weights(WEIGHTS)
+        c.set_correction(CORR)
+        seen: dict[tuple, tuple] = {}
+        while len(seen) < 300:
+            scale = rng.choice([16, 128, 1024])
+            vb.set_raw(rng.integers(0, scale, 8))
+            b = c.get_bearing()
+            seen[(b.s, b.saturated)] = (b.angle_bam16, b.range_01mm, b.range_status)
+    s = np.array([k[0] for k in seen])
+    sat = np.array([k[1] for k in seen])
+    want = correction.range_batch(s, sat, WEIGHTS, CORR)
+    names = list(correction.RANGE_STATUS)
+    got = list(seen.values())
+    assert [g[0] for g in got] == want.angle.tolist()
+    assert [g[1] for g in got] == want.range_01mm.tolist()
+    assert [g[2] for g in got] == [names[v] for v in want.status]
+    assert sum(g[2] == "OK" for g in got) > 100

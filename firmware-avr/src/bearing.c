@@ -312,16 +312,25 @@ static inline __attribute__((always_inline)) node_t node_at(int16_t p, uint8_t l
     return n;
 }
 
+/* v0 (256 - f) + v1 f for 0 <= f <= 256 and int8 v, as v0 * 256 + (v1 - v0) * f: the sum
+ * fits int16, the terms may not, so they add modulo 2^16. */
+static inline __attribute__((always_inline)) int16_t lerp8(int8_t v0, int8_t v1, uint16_t f)
+{
+    if (f == 256) {
+        return (int16_t)(v1 * 256);
+    }
+    uint16_t step = (uint16_t)((uint16_t)(v1 - v0) * (uint16_t)f); /* modulo 2^16 */
+    return (int16_t)(uint16_t)((uint16_t)(v0 * 256) + step);
+}
+
 void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
 {
+    (void)s; /* the front window's sum is out->signal: IR1 + IR2 + IR8 + IR3 + IR7 */
     out->range = 0;
     out->range_status = MONA_RANGE_STATUS_NONE;
+    uint16_t total = out->signal;
     if (!(k->flags & CORR_FLAG_RANGE) || out->status != MONA_BEARING_STATUS_OK ||
-        out->centre != 0) {
-        return;
-    }
-    uint16_t total = (uint16_t)(s[0] + s[1] + s[2] + s[6] + s[7]);
-    if (total == 0) {
+        out->centre != 0 || total == 0) {
         return;
     }
     uint16_t ell = bearing_log2_q8(total);
@@ -331,28 +340,24 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
     int16_t a3_16 = (int16_t)((int16_t)(a3 >> 8) << 4) + (uint8_t)((uint8_t)a3 >> 4); /* a3 >> 4 */
     node_t t = node_at((int16_t)(a3_16 + (4 << 8)), CORR_T_NODES - 1);
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
-    int16_t h0 = k->h[l.i]; /* 0..32767, so the difference fits int16 */
-    int32_t y = h0 + (int16_t)(mul_su((int16_t)(k->h[l.i + 1] - h0), l.f) >> 8);
-    y += (int16_t)(k->g[t.i] * (int16_t)(256 - t.f) + k->g[t.i + 1] * (int16_t)t.f) >> 2;
+    int16_t h0 = k->h[l.i], h1 = k->h[l.i + 1]; /* 0..32767: the difference fits int16 */
+    int16_t h = l.f == 256 ? h1 : (int16_t)(h0 + (int16_t)(mul_s16_u8(h1 - h0, (uint8_t)l.f) >> 8));
+    int16_t g = lerp8(k->g[t.i], k->g[t.i + 1], t.f) >> 2;
+    int16_t y = (int16_t)(uint16_t)((uint16_t)h + (uint16_t)g); /* may wrap above 32767 */
     if (y < 0) {
-        y = 0;
-    } else if (y > 32767) {
-        y = 32767;
+        y = (h > 0 && g > 0) ? 32767 : 0; /* wrapped past 32767, or truly negative */
     }
     /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
     uint8_t n = (uint8_t)((uint8_t)((uint16_t)y >> 8) >> 3);
     uint8_t i = (uint8_t)((uint16_t)((uint16_t)y << 5) >> 9); /* (y & 2047) >> 4 */
     uint16_t e = TABLE_U16(exp2_table, i);
-    uint32_t r;
+    uint16_t r;
     if (n >= 14) {
-        r = (uint32_t)e << (n - 14);
-        if (r > 0xFFFFu) {
-            r = 0xFFFFu;
-        }
+        r = n == 14 ? e : (e & 0x8000u ? 0xFFFFu : (uint16_t)(e << 1)); /* n <= 15 */
     } else {
         r = (uint16_t)((e >> (13 - n)) + 1u) >> 1; /* (e + 2^(13-n)) >> (14-n) */
     }
-    out->range = (uint16_t)r;
+    out->range = r;
     if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
         out->range_status = MONA_RANGE_STATUS_NEARER;
     } else if (ell < (4u << 8)) {
@@ -362,11 +367,10 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
     }
     if (k->flags & CORR_FLAG_BEARING) {
         /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */
-        node_t v = node_at((int16_t)(((int16_t)y - 18362) >> 2), CORR_Y_NODES - 1);
+        node_t v = node_at((int16_t)((y - 18362) >> 2), CORR_Y_NODES - 1);
         const int8_t *c0 = k->c[t.i], *c1 = k->c[t.i + 1];
-        int16_t ft = (int16_t)t.f, gt = (int16_t)(256 - t.f);
-        int16_t a = (int16_t)(c0[v.i] * gt + c1[v.i] * ft);
-        int16_t b = (int16_t)(c0[v.i + 1] * gt + c1[v.i + 1] * ft);
+        int16_t a = lerp8(c0[v.i], c1[v.i], t.f);
+        int16_t b = lerp8(c0[v.i + 1], c1[v.i + 1], t.f);
         int32_t sum = mul_su(a, (uint16_t)(256 - v.f)) + mul_su(b, v.f);
         int16_t delta = (int16_t)((sum + 512) >> 8) >> 2; /* (sum + 512) >> 10 */
         out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)delta);
