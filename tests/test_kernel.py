@@ -287,6 +287,4 @@ def test_log2_matches_the_c_over_its_whole_input_range(ckernel):
     from theodolite.bearing import correction
 
     v = np.arange(1, 1 << 16)
-    np.testing.assert_array_equal(
-        correction.log2_q8(v), [ckernel.c_log2_q8(int(x)) for x in v]
-    )
+    np.testing.assert_array_equal(correction.log2_q8(v), [ckernel.c_log2_q8(int(x)) for x in v])

@@ -45,9 +45,7 @@ def _board(firmware_build, eeprom):
     )
 
 
-def test_an_old_image_keeps_its_weights_and_boots_with_the_correction_off(
-    firmware_build, tmp_path
-):
+def test_an_old_image_keeps_its_weights_and_boots_with_the_correction_off(firmware_build, tmp_path):
     old = tmp_path / "old.bin"
     old.write_bytes(eeprom_image.image(WEIGHTS, "B", seq=7))  # what the /1 firmware wrote
     with _board(firmware_build, old) as vb, MonaClient.open(vb.port) as c:

@@ -79,9 +79,7 @@ def encode_correction(corr: Correction, seq: int = 1) -> bytes:
     return body + struct.pack("<H", crc16(body))
 
 
-def image(
-    weights: Weights, slot: str = "A", seq: int = 1, corr: Correction | None = None
-) -> bytes:
+def image(weights: Weights, slot: str = "A", seq: int = 1, corr: Correction | None = None) -> bytes:
     """A whole erased EEPROM (0xFF) holding one record in `slot` (and the correction's)."""
     if slot not in SLOTS:
         raise EepromImageError(f"slot {slot!r} is unknown: use A or B")

@@ -148,11 +148,11 @@ def evaluate(
     )
     from theodolite.bearing import kernel
 
-    valid = res.bearing_status != kernel.NO_NEIGHBOUR
-    est = np.where(valid, res.angle.astype(np.float64) * kernel.BAM16_DEG, 0.0)
+    seen = np.asarray(res.bearing_status) != kernel.NO_NEIGHBOUR
+    est = np.where(seen, res.angle.astype(np.float64) * kernel.BAM16_DEG, 0.0)
     extra = {"range_cm": res.range_01mm.astype(np.float64) / 100.0, "range_status": res.status}
     errors = model.wrap_deg(dataset.angle_deg - est)
-    return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, valid, extra)
+    return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, seen, extra)
 
 
 def agreement_deg(dataset: Dataset, weights: Weights) -> float:
