@@ -286,11 +286,12 @@ class PoseSolver:
     def _rotation(self) -> np.ndarray:
         return self.prior.rotation if self.prior is not None else self.setup.rotation
 
-    def _check(self, suspects: list[Hit], position, rotation, cov) -> tuple[list, list]:
+    def _check(self, suspects: list[Hit], position, rotation, cov) -> tuple[list[Hit], list[Hit]]:
         """Split reflections into those within outlier_sigmas of a fix and the rest. The fix
         must predict the hit's angle about as well as the hit measures it (within
         SUSPECT_PREDICTION x sigma): a reflection the fix needs cannot be checked by it."""
-        agree, disagree = [], []
+        agree: list[Hit] = []
+        disagree: list[Hit] = []
         sigma = self.model.sigma_rad
         for h in suspects:
             point = position + rotation @ self.model.offsets[h.photo]
