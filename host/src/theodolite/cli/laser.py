@@ -621,8 +621,10 @@ def _register_simulate(subparsers) -> None:
         description=(
             "Run the CCPU's Verilog under Icarus with the laser scene model driving its inputs "
             "and the host pipeline (frame decoder, Eq. 5.1/5.3 angles, triangulation) in the "
-            "loop; print the estimated positions, their error against the truth, revolutions "
-            "per fix and frame/CRC counts. Under Icarus a tracking fix takes about 10 s of wall "
+            "loop; then the UART bytes go through --estimator (the pose solver by default, "
+            "with the scene's orientation as a calibrated mount knows it) and it prints the "
+            "estimated positions, their error against the receiver's centroid beside Eq. 5.3's, "
+            "revolutions per fix and frame/CRC counts. Under Icarus a tracking fix takes about 10 s of wall "
             "time; --simulator verilator is about ten times faster after a one-off build of "
             "about a minute, and gives the same bytes."
         ),
