@@ -1,0 +1,134 @@
+"""The range model and range-aware bearing correction on the host: weights files /1 and /2,
+the fit on a simulated robot judged between its cells, saturation flags, neighbour gains,
+the CLI's range figures and the EEPROM image."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from theodolite.bearing import correction, eeprom_image, plans
+from theodolite.bearing import dataset as ds_mod
+from theodolite.bearing import evaluate as ev_mod
+from theodolite.bearing.calibration import FitSettings, fit, fit_correction
+from theodolite.bearing.weights import Weights, WeightsError, load_weights, save_weights
+from theodolite.cli import main as cli_main
+
+pytestmark = pytest.mark.host
+
+
+@pytest.fixture(scope="module")
+def robot3():
+    """Robot 3 calibrated on plan range; its held-out plan range-between."""
+    train, _ = ds_mod.simulate_plan(3, plans.get_plan("range"))
+    held, _ = ds_mod.simulate_plan(3, plans.get_plan("range-between"), noise_seed=1003)
+    weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq", starts=2)).weights
+    return train, held, weights, fit_correction(train, weights)
+
+
+def test_a_v1_file_loads_with_no_correction(tmp_path):
+    path = tmp_path / "w1.json"
+    doc = {"format": "theodolite.bearing-weights/1", "eta": [1] * 8, "lambda": [1] * 8}
+    path.write_text(json.dumps(doc))
+    weights, meta = load_weights(path)
+    assert weights == Weights.defaults()
+    assert correction.from_meta(meta, str(path)) is None
+
+
+def test_a_v2_file_round_trips_its_correction(tmp_path, robot3):
+    _, _, weights, corr = robot3
+    path = tmp_path / "w2.json"
+    save_weights(path, weights, correction=corr.to_document())
+    doc = json.loads(path.read_text())
+    assert doc["format"] == "theodolite.bearing-weights/2"
+    _, meta = load_weights(path)
+    assert correction.from_meta(meta, str(path)) == corr
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"gain_log2_q5": [0] * 8}, "gain_q5 must be 9 integers"),
+        ({"range_log2_q11": [-1] * 9}, "range_q11 must be 9 integers in 0..32767"),
+        ({"range_on": False}, "needs the range model"),
+        ({"bearing_steps": "x"}, "missing or bad entry"),
+    ],
+)
+def test_a_bad_correction_is_a_one_line_error(tmp_path, robot3, change, message):
+    _, _, weights, corr = robot3
+    path = tmp_path / "bad.json"
+    save_weights(path, weights, correction={**corr.to_document(), **change})
+    with pytest.raises(WeightsError, match=message):
+        correction.from_meta(load_weights(path)[1], str(path))
+
+
+def test_correction_off_is_eq3_unchanged(robot3):
+    _, held, weights, _ = robot3
+    plain = ev_mod.evaluate(held, weights)
+    off = ev_mod.evaluate(held, weights, "kernel", correction.OFF)
+    np.testing.assert_array_equal(plain.errors, off.errors)
+    range_only = correction.Correction(robot3[3].range_q11, robot3[3].gain_q5, range_on=True)
+    ranged = ev_mod.evaluate(held, weights, "kernel", range_only)
+    np.testing.assert_array_equal(plain.errors, ranged.errors)  # range alone: Eq. 3's bearing
+    assert ranged.has_range and not off.has_range
+
+
+def test_the_correction_generalises_between_the_trained_cells(robot3):
+    _, held, weights, corr = robot3
+    plain = ev_mod.evaluate(held, weights)
+    corrected = ev_mod.evaluate(held, weights, "kernel", corr)
+    assert corrected.rms < 0.6 * plain.rms  # robot 3: 0.40x in the bench
+    stats = corrected.range_stats()
+    assert stats["range_rel_rms"] < 0.25 and 0 < stats["range_flagged_share"] < 0.2
+
+
+def test_saturated_readings_are_flagged_nearer_with_an_upper_bound(robot3):
+    _, _, weights, corr = robot3
+    s = np.array([[1023, 400, 0, 0, 0, 0, 0, 300], [600, 400, 0, 0, 0, 0, 0, 300]])
+    res = correction.range_batch(s, correction.saturation_mask(s), weights, corr)
+    assert res.status.tolist() == [correction.RANGE_STATUS["NEARER"], correction.RANGE_STATUS["OK"]]
+    assert res.range_01mm[0] > 0
+
+
+def test_a_stronger_neighbour_reads_nearer_and_its_gain_undoes_it(robot3):
+    from theodolite.dev.bench import range_correction as rc
+
+    _, _, weights, corr = robot3
+    strong = rc.robot_data(3, "range-between", 1.2)
+    raw = ev_mod.evaluate(strong, weights, "kernel", corr)
+    gain = rc.rig_gain(1.2)
+    assert gain == pytest.approx(1.2, abs=0.01)
+    known = ev_mod.evaluate(strong, weights, "kernel", corr, neighbour_gain=gain)
+    ok = raw.extra["range_status"] == 0
+    assert np.median(raw.extra["range_cm"][ok] / strong.distance_cm[ok]) < 0.97
+    assert known.range_stats()["range_rel_rms"] < raw.range_stats()["range_rel_rms"]
+
+
+def test_the_eeprom_image_holds_the_correction_record(robot3):
+    _, _, weights, corr = robot3
+    data = eeprom_image.image(weights, "A", 3, corr)
+    rec = data[0x080 : 0x080 + eeprom_image.CORR_RECORD_BYTES]
+    assert rec == eeprom_image.encode_correction(corr, 3)
+    assert data[0x100:0x152] == b"\xff" * 0x52  # slot B erased
+
+
+def test_cli_calibrate_with_correction_then_evaluate_json(tmp_path, capsys):
+    train, held = tmp_path / "range.csv", tmp_path / "between.csv"
+    for plan, path, noise in (("range", train, "5"), ("range-between", held, "105")):
+        assert cli_main(
+            ["bearing", "simulate-dataset", "--robot-seed", "5", "--plan", plan,
+             "--noise-seed", noise, "-o", str(path)]
+        ) == 0  # fmt: skip
+    out = tmp_path / "w.json"
+    args = ["bearing", "calibrate", str(train), "--mode", "eta"]
+    assert cli_main([*args, "--correction", "range", "--emitter-gain", "1.1", "-o", str(out)]) == 0
+    assert "range error by distance" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["correction"]["emitter_gain"] == 1.1 and doc["correction"]["bearing_on"]
+    assert cli_main(["bearing", "evaluate", str(held), "--weights", str(out), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    for key in ("rms_deg", "range_rms_cm", "range_rel_rms", "range_max_rel_error"):
+        assert figures[key] > 0
+    assert set(figures["range_by_distance"]) == {f"{d:g}" for d in np.arange(5.5, 20, 1.0)}
