@@ -384,7 +384,8 @@ static int open_link(avr_t *a)
         }
     }
     struct termios raw;
-    if (!host_link.uart || openpty(&host_link.master, &host_link.slave, host_link.name, NULL, NULL) != 0) {
+    if (!host_link.uart ||
+        openpty(&host_link.master, &host_link.slave, host_link.name, NULL, NULL) != 0) {
         fprintf(stderr, "error: cannot open a pty for UART0: %s\n", strerror(errno));
         return -1;
     }
