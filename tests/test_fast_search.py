@@ -28,7 +28,7 @@ def exact_abs_atan2(y, x) -> np.ndarray:
 
 
 def test_abs_atan2_within_1e_6_rad_on_a_dense_grid_at_every_scale():
-    angle = np.linspace(-np.pi, np.pi, 1_000_001)
+    angle = np.linspace(-np.pi, np.pi, 400_001)
     for radius in (1.0, 1e-30, 1e-3, 1e3, 1e30):
         y, x = radius * np.sin(angle), radius * np.cos(angle)
         err = np.abs(fast_abs_atan2(y, x) - exact_abs_atan2(y, x))

@@ -4,6 +4,7 @@ Same rotated-frame error as model.Objective (t - phi = -atan2(num, den), num and
 matrix product of the coefficients with a (10, M) basis), but:
 - |atan2| from multiplies and adds (fastatan), 6e-7 rad at worst, instead of numpy's
   arctan2, which is scalar libm on machines without AVX-512;
+- in eta mode (lambda = 1) the 5-row basis s sin(psi - t), s cos(psi - t): half the product;
 - blocks of BLOCK_ELEMENTS errors in four float32 arrays allocated once per thread (fresh
   arrays of this size come from mmap and page-fault on every block), with few enough rows
   that OpenBLAS runs each product on one thread (its threads stall on a busy machine);
