@@ -160,6 +160,37 @@ def test_a_requested_reset_is_counted_as_asked_and_not_as_a_watchdog_reset(virtu
     assert (stats["boots"], stats["resets"], stats["watchdog_resets"]) == (2, 1, 0)
 
 
+WATCHDOG_PROGRAM = """
+#include <avr/wdt.h>
+int main(void)
+{
+    wdt_enable(WDTO_15MS);
+    for (;;) {
+    }
+}
+"""
+
+
+@pytest.mark.avr
+def test_a_firmware_the_watchdog_resets_is_counted_from_mcusr(firmware_build, tmp_path):
+    """The fuzz campaign's "0 unrequested resets" reads these counters: a program that never
+    feeds its watchdog must show up in them."""
+    from theodolite.dev.board import VirtualBoard
+
+    (tmp_path / "wd.c").write_text(WATCHDOG_PROGRAM)
+    elf = tmp_path / "wd.elf"
+    subprocess.run(
+        ["avr-gcc", "-mmcu=atmega2560", "-Os", str(tmp_path / "wd.c"), "-o", str(elf)], check=True
+    )
+    with VirtualBoard(elf, firmware_build / "virtual_board") as board:
+        deadline = time.monotonic() + 10.0
+        while board.stats()["watchdog_resets"] < 3 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        stats = board.stats()
+    assert stats["watchdog_resets"] >= 3 and stats["resets"] == 0
+    assert stats["boots"] - 1 - stats["resets"] >= stats["watchdog_resets"]
+
+
 @pytest.mark.avr
 def test_sigkill_of_sim_board_stops_the_simulator_and_its_folder_is_removed(firmware_build):
     from theodolite.dev.board import remove_orphaned_folders
