@@ -167,6 +167,31 @@ module angle_counter #(
     end
     assign age_now = {age_hi_reg, age_lo_reg};
 
+`ifdef FORMAL
+    // The count moves by the step's delta and by nothing else between resets and beam-breaks,
+    // and each section's flags equal what they shadow: ones_reg is the section all ones,
+    // zeros_reg all zeros (the carries are taken from them). Any inputs, any reset.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+
+    generate
+        for (i = 0; i < NSEC; i = i + 1) begin : f_section
+            localparam integer LO = i * SEC;
+            localparam integer SW = (i == NSEC - 1) ? COUNTER_WIDTH - LO : SEC;
+            always @(*) begin
+                assert (all_ones[i] == &count_now[LO +: SW]);
+                assert (all_zeros[i] == ~|count_now[LO +: SW]);
+            end
+        end
+    endgenerate
+    always @(posedge clk) if (f_past_valid) begin
+        if ($past(rst)) assert (count == {COUNTER_WIDTH{1'b0}});
+        else if ($past(beam_rise)) assert (count == $past(delta));
+        else assert (count == $past(count) + $past(delta));
+    end
+`endif
+
 endmodule
 
 `default_nettype wire

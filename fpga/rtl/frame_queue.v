@@ -145,6 +145,92 @@ module frame_queue #(
         end
     end
 
+`ifdef FORMAL
+    // The writer's side of the contract (ccpu_top's frame writer): it writes a frame only
+    // while the queue is not full (a full queue can only empty meanwhile, so a frame begun is
+    // committed whole), and a slot holds at least its type byte. It may commit while full: the
+    // frame is dropped. The reader's ready is free. The reset is at the start only.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) begin
+        assume (rst == !f_past_valid);
+        assume (!(wr_en && full));
+        assume (wr_len != 7'd0);
+    end
+
+    // never overflows or underflows: the frames held, counted here, match the thermometer
+    // (its shadow), the pointers' distance and the reader's state
+    reg [SLOT_W:0] f_count = 0;
+    always @(posedge clk) if (!rst) f_count <= f_count + wr_advance - rd_advance;
+    integer f_i;
+    always @(*) if (f_past_valid) begin
+        assert (f_count <= SLOTS);
+        for (f_i = 0; f_i < SLOTS; f_i = f_i + 1) assert (used_reg[f_i] == (f_count > f_i));
+        assert (wr_ptr_reg - rd_ptr_reg == f_count[SLOT_W-1:0]);
+        assert (!(rd_advance && f_count == 0));          // no frame read that was not there
+        assert (rstate_reg <= R_NEXT);
+        if (rstate_reg != R_IDLE) assert (f_count != 0);  // the slot being read is committed
+        // the reader's shadows: out_valid is R_SEND, rd_done_reg is R_NEXT of a last byte,
+        // last_reg / at_seq_reg / out_last_reg are idx_reg's comparisons
+        assert (out_valid_reg == (rstate_reg == R_SEND));
+        assert (rd_done_reg == (rstate_reg == R_NEXT && out_last_reg));
+        if (rstate_reg != R_IDLE) assert (idx_reg <= {1'b0, len_reg});
+        if (rstate_reg == R_LOAD || rstate_reg == R_SEND || rstate_reg == R_NEXT) begin
+            assert (last_reg == (idx_reg == {1'b0, len_reg}));
+            assert (at_seq_reg == (idx_reg == 8'd1));
+        end
+        if (rstate_reg == R_SEND || rstate_reg == R_NEXT)
+            assert (out_last_reg == (idx_reg == {1'b0, len_reg}));
+        if (rstate_reg != R_IDLE) assert (len_reg == len_mem[rd_slot]);
+    end
+    // the output's handshake: a byte on offer stays until it is taken
+    always @(posedge clk) if (f_past_valid && $past(out_valid && !out_ready))
+        assert (out_valid && out_data == $past(out_data) && out_last == $past(out_last));
+
+`ifdef FRAME_QUEUE_ORDER
+    // Frames whole and in order, by tracking one: the f_frame-th frame committed, and the byte
+    // its writer last put at slot address f_addr. That frame is the f_frame-th read out, its
+    // sequence number is f_frame, the tracked byte is at its place (address 0 is the type,
+    // the sequence number comes next, address a >= 1 is payload byte a + 1), and it ends
+    // after exactly its length + 1 bytes.
+    wire [7:0] f_frame = $anyconst;
+    wire [6:0] f_addr = $anyconst;
+    reg  [7:0] f_written = 8'd0;      // frames committed
+    reg  [7:0] f_read = 8'd0;         // frames read out
+    reg  [7:0] f_idx = 8'd0;          // bytes of the frame being read, so far
+    reg        f_have_byte = 1'b0;
+    reg  [7:0] f_byte = 8'd0;
+    reg        f_committed = 1'b0;
+    reg  [6:0] f_len = 7'd0;
+    wire       f_out = out_valid && out_ready;
+    wire [7:0] f_place = (f_addr == 7'd0) ? 8'd0 : {1'b0, f_addr} + 8'd1;
+    always @(posedge clk) if (!rst) begin
+        if (wr_en && !full && f_written == f_frame && wr_addr == f_addr) begin
+            f_have_byte <= 1'b1;
+            f_byte <= wr_data;
+        end
+        if (wr_advance) begin
+            f_written <= f_written + 8'd1;
+            if (f_written == f_frame) begin
+                f_committed <= 1'b1;
+                f_len <= wr_len;
+            end
+        end
+        if (f_out) begin
+            f_idx <= out_last ? 8'd0 : f_idx + 8'd1;
+            if (out_last) f_read <= f_read + 8'd1;
+        end
+    end
+    always @(*) if (f_past_valid && f_out && f_read == f_frame) begin
+        assert (f_committed);
+        assert (out_last == (f_idx == {1'b0, f_len}));
+        if (f_idx == 8'd1) assert (out_data == f_frame);
+        if (f_have_byte && f_addr < f_len && f_idx == f_place) assert (out_data == f_byte);
+    end
+    always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd5 && f_idx == 8'd2);
+`endif
+`endif
+
 endmodule
 
 `default_nettype wire

@@ -44,6 +44,43 @@ module quad_decoder #(
         illegal_reg <= a_changed & b_changed & ~rst;
     end
 
+`ifdef FORMAL
+    // Against the channels' own history: a step is exactly one channel changing, in the
+    // direction of the Gray sequence 00 -> 10 -> 11 -> 01 (A leads B: up); both changing is
+    // flagged illegal and is not a step; no change is neither. Any input sequence, any reset.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+
+    reg f_rst_last = 1'b1;   // the reset was high last clock
+    always @(posedge clk) f_rst_last <= rst;
+    // the inputs registered twice: a step at n is the change from n-2 to n-1
+    reg f_a1 = 1'b0, f_b1 = 1'b0, f_a2 = 1'b0, f_b2 = 1'b0;
+    always @(posedge clk) {f_a1, f_b1, f_a2, f_b2} <= {a, b, f_a1, f_b1};
+    wire f_a_moved = f_a1 != f_a2;
+    wire f_b_moved = f_b1 != f_b2;
+    // forward when the channel that moved now differs from (A) / equals (B) the other one
+    wire f_forward = f_a_moved ? (f_a1 != f_b1) : (f_a1 == f_b1);
+    wire f_xor_rise = (f_a1 ^ f_b1) && !(f_a2 ^ f_b2);
+
+    always @(*) begin
+        assert (a_reg == f_a1 && b_reg == f_b1);  // the decoder's view of the last inputs
+        assert (!(step && illegal));
+        if (f_rst_last) assert (!step && !illegal);
+        if (!f_rst_last) begin
+            assert (illegal == (f_a_moved && f_b_moved));
+            if (X2_XOR == 0) assert (step == (f_a_moved != f_b_moved));
+            else assert (step == ((f_a_moved != f_b_moved) && f_xor_rise));
+            if (step) assert (up == f_forward);
+        end
+    end
+    always @(*) begin
+        cover (!f_rst_last && step && up);
+        cover (!f_rst_last && step && !up);
+        cover (!f_rst_last && illegal);
+    end
+`endif
+
 endmodule
 
 `default_nettype wire

@@ -119,6 +119,102 @@ module slip_tx (
         end
     end
 
+`ifdef FORMAL
+    // The bytes handed to the UART, decoded by a SLIP receiver here: every frame opens with
+    // END, holds END only as its closing byte, escapes every END and ESC (an ESC is always
+    // followed by ESC_END or ESC_ESC), decodes to the payload bytes taken, in order (one byte
+    // at an arbitrary position is tracked), then the CRC register's two bytes as the last
+    // payload byte left it, high first, and closes after exactly that. (What crc_byte computes
+    // is the shared frame_crc.vh, checked against the framing vectors by the cocotb benches;
+    // two CRCs of free data compared here would be XOR chains a SAT solver cannot follow.)
+    // The reset is at the start only.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) assume (rst == !f_past_valid);
+
+    wire [7:0] f_k = $anyconst;       // the payload position whose byte is tracked
+    reg  [7:0] f_k_byte = 8'd0;
+    reg  [7:0] f_in_n = 8'd0;         // payload bytes taken in this frame
+    reg        f_in_last = 1'b0;      // its last byte is taken
+    wire       f_take = in_valid && in_ready && !rst;
+    wire       f_put = out_valid && out_ready && !rst;
+
+    localparam [1:0] F_OUT = 2'd0, F_IN = 2'd1, F_ESC = 2'd2;
+    reg [1:0]  f_rx = F_OUT;
+    reg [7:0]  f_out_n = 8'd0;        // bytes decoded in this frame (payload, then CRC)
+    reg [15:0] f_crc_want = 16'd0;   // crc_reg once the frame's last byte is in
+    reg        f_last_in = 1'b0;
+    wire       f_decoded = f_put && ((f_rx == F_IN && out_data != SLIP_END && out_data != SLIP_ESC)
+                                     || f_rx == F_ESC);
+    wire [7:0] f_byte = (f_rx == F_ESC) ? (out_data == SLIP_ESC_END ? SLIP_END : SLIP_ESC)
+                                        : out_data;
+    wire       f_close = f_put && f_rx == F_IN && out_data == SLIP_END;
+
+    always @(posedge clk) begin
+        if (f_take) begin
+            if (f_in_n == f_k) f_k_byte <= in_data;
+            f_in_n <= f_in_n + 8'd1;
+            f_in_last <= in_last;
+        end
+        if (f_close) begin
+            f_in_n <= 8'd0;
+            f_in_last <= 1'b0;
+        end
+        if (f_put) begin
+            case (f_rx)
+                F_OUT: begin
+                    f_rx <= F_IN;
+                    f_out_n <= 8'd0;
+                end
+                F_IN: if (out_data == SLIP_END) f_rx <= F_OUT;
+                      else if (out_data == SLIP_ESC) f_rx <= F_ESC;
+                default: f_rx <= F_IN;
+            endcase
+        end
+        if (f_decoded) f_out_n <= f_out_n + 8'd1;
+        f_last_in <= f_take && in_last;
+        if (f_last_in) f_crc_want <= crc_reg;
+    end
+
+    always @(*) if (f_past_valid) begin
+        assert (!(f_take && f_close));  // a frame's bytes are taken only between its ENDs
+        if (f_put && f_rx == F_OUT) assert (out_data == SLIP_END);
+        if (f_put && f_rx == F_ESC) assert (out_data == SLIP_ESC_END || out_data == SLIP_ESC_ESC);
+        if (f_decoded) begin
+            // a byte is out only after it was taken; the two CRC bytes follow the last one
+            assert (f_out_n < f_in_n || (f_in_last && f_out_n < f_in_n + 8'd2));
+            if (f_out_n == f_k && f_k < f_in_n) assert (f_byte == f_k_byte);
+            if (f_in_last && f_out_n == f_in_n) assert (f_byte == f_crc_want[15:8]);
+            if (f_in_last && f_out_n == f_in_n + 8'd1) assert (f_byte == f_crc_want[7:0]);
+        end
+        if (f_close) begin
+            assert (f_in_last && f_out_n == f_in_n + 8'd2);
+        end
+    end
+    // lemmas that keep the solver's work per step small: the decoder is at most two bytes
+    // behind the payload taken, and the byte being stuffed is the last one taken
+    wire f_data_kind = (kind_reg == K_DATA) || (kind_reg == K_LAST);
+    wire f_stuffing = (state_reg == S_CHECK) || (state_reg == S_STUFF) || (state_reg == S_ESC);
+    always @(*) if (f_past_valid) begin
+        if (f_rx != F_OUT) assert (f_in_n <= f_out_n + 8'd2);
+        if (f_rx != F_OUT) assert (f_out_n <= f_in_n + 8'd2);
+        if (state_reg == S_TAKE || state_reg == S_IDLE) assert (!f_in_last || state_reg == S_IDLE);
+        if (f_stuffing && f_data_kind) begin
+            assert (f_in_n != 8'd0);
+            assert (f_in_last == (kind_reg == K_LAST));
+            if (f_in_n - 8'd1 == f_k) assert (byte_reg == f_k_byte);
+        end
+    end
+    // the UART's handshake: a byte on offer stays until it is taken
+    always @(posedge clk) if (f_past_valid && !$past(rst) && $past(out_valid && !out_ready))
+        assert (out_valid && out_data == $past(out_data));
+
+    // a frame with an escaped byte in it closes
+    reg f_escaped = 1'b0;
+    always @(posedge clk) if (f_put && f_rx == F_ESC) f_escaped <= 1'b1;
+    always @(*) cover (f_close && f_escaped && f_out_n == 8'd4);
+`endif
+
 endmodule
 
 `default_nettype wire

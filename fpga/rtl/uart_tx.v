@@ -66,6 +66,69 @@ module uart_tx #(
         end
     end
 
+`ifdef FORMAL
+    // The line against a reference transmitter: after a byte is taken, each of its ten bits
+    // (start, data LSB first, stop) is on txd for exactly DIVIDER clocks, and the next byte
+    // is taken on the clock after the stop bit's last (docs/ccpu.md, Formal proofs).
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+
+    reg             f_busy = 1'b0;
+    reg [3:0]       f_bit = 4'd0;     // bit on the line: 0 start, 1..8 data, 9 stop
+    reg [DIV_W-1:0] f_div = 0;        // clocks of that bit already on the line
+    reg [7:0]       f_byte = 8'd0;
+    always @(posedge clk) begin
+        if (rst) begin
+            f_busy <= 1'b0;
+        end else if (in_valid && in_ready) begin
+            f_busy <= 1'b1;
+            f_bit <= 4'd0;
+            f_div <= 0;
+            f_byte <= in_data;
+        end else if (f_busy) begin
+            if (f_div == DIVIDER[DIV_W-1:0] - 1'b1) begin
+                f_div <= 0;
+                f_bit <= f_bit + 4'd1;
+                if (f_bit == 4'd9) f_busy <= 1'b0;
+            end else begin
+                f_div <= f_div + 1'b1;
+            end
+        end
+    end
+    wire [9:0]  f_frame = {1'b1, f_byte, 1'b0};
+    wire [17:0] f_shift = {9'h1FF, 1'b1, f_byte} >> f_bit;  // what shift_reg has left to send
+
+    always @(*) begin
+        assert (txd == (f_busy ? f_frame[f_bit] : 1'b1));
+        assert (in_ready == !f_busy);
+        assert (busy == f_busy);
+    end
+    // the shadows: idle_reg is bits_reg == 0, bit_end_reg is div_reg == 0 while a byte is out
+    always @(*) begin
+        assert (idle_reg == (bits_reg == 4'd0));
+        if (!idle_reg) assert (bit_end_reg == (div_reg == 0));
+    end
+    // the state the line is made from, in step with the reference (what induction needs)
+    always @(*) if (f_busy) begin
+        assert (f_bit <= 4'd9);
+        assert (f_div < DIVIDER[DIV_W-1:0]);
+        assert (bits_reg == 4'd10 - f_bit);
+        assert (div_reg == DIVIDER[DIV_W-1:0] - 1'b1 - f_div);
+        assert (shift_reg == f_shift[8:0]);
+    end
+    
+
+    // two whole bytes, back to back, with no reset between them
+    reg [1:0] f_sent = 2'd0;
+    always @(posedge clk) begin
+        if (rst) f_sent <= 2'd0;
+        else if (f_busy && f_bit == 4'd9 && f_div == DIVIDER[DIV_W-1:0] - 1'b1 && f_sent != 2'd3)
+            f_sent <= f_sent + 2'd1;
+    end
+    always @(*) cover (f_sent == 2'd2);
+`endif
+
 endmodule
 
 `default_nettype wire
