@@ -59,6 +59,12 @@ TIMING_MHZ ?= 60
 timing: $(ICE).sdf ## every register input's slack at TIMING_MHZ (default 60) from nextpnr's SDF, by block
 	@$(PYTHON) scripts/sdf_slack.py $(ICE).sdf $(TIMING_MHZ)
 
+# the proofs (fpga/formal/*.sby; all by default), e.g. FORMAL=uart_tx or FORMAL=slip_tx:bmc
+FORMAL ?=
+.PHONY: formal
+formal: ## SymbiYosys proofs (yowasp), 2 at a time: PASS/FAIL, mode and depth, time per proof
+	@$(PYTHON) formal/run.py $(FORMAL)
+
 bench: ## the CCPU benchmark (theodolite bench ccpu): revolutions per fix, accuracy, speed
 	$(PYTHON) -m theodolite.cli bench ccpu
 
