@@ -140,7 +140,7 @@ def run(
         if config.elite:
             children[:, 0] = pop[rows, top]
             child_j[:, 0] = j[rows, top]
-            parents[:, 0] = children[:, 0]
+            parents[:, 0] = children[:, 0]  # the elite is its own parent: not new
         new = np.any(children != parents, axis=2)
         if new.any():
             child_j[new] = objective(decode(children[new], config))
