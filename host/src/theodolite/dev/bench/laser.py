@@ -324,13 +324,15 @@ def pose_figures(quick: bool, results: dict) -> None:
             f"{len(scenes)} points in coverage, noise-free, known R",
             _pair(free["pose"], free["eq53"]),
             "<= 0.10/0.20",
-            free["pose"]["mean_mm"] <= 0.10 and free["pose"]["max_mm"] <= 0.20,
+            free["pose"]["n"] == len(scenes)
+            and free["pose"]["mean_mm"] <= 0.10
+            and free["pose"]["max_mm"] <= 0.20,
         )
     )
     sens = lp.orientation_sensitivity(scenes[:100], rng)
     results["orientation_sensitivity"] = sens
     for key, v in sens.items():
-        label = f"R off by {key.replace('_deg', '')} deg (position error)"
+        label = f"R off by {key.replace('_deg', '')} deg (no outlier screen)"
         print(_row(label, f"{v['mean_mm']:.3f}/{v['max_mm']:.3f}", "", None))
     obs = []
     for edge in (30.0, 60.0, 100.0):

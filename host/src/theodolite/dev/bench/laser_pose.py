@@ -146,20 +146,25 @@ def _solve(scene: Scene, hits: list[Hit], settings: PoseSettings | None = None, 
 
 def noise_free(scenes: list[Scene], rng: np.random.Generator, progress: Progress = None) -> dict:
     """Known-orientation accuracy at the CCPU's quantisation, beside Eq. 5.3."""
-    pose, ref = [], []
+    pose, ref, refused = [], [], 0
     for k, scene in enumerate(scenes):
         seen = look(scene, rng)
-        pose.append(_err(_solve(scene, seen.hits).position_mm, seen.truth))
+        fix = _try(scene, seen.hits, None, None)
+        if fix is None:
+            refused += 1
+        else:
+            pose.append(_err(fix.position_mm, seen.truth))
         ref.append(_err(eq53(seen.hits, seen.widths, scene.config.baseline_mm), seen.truth))
         if progress:
             progress(k + 1, len(scenes))
-    return {"pose": _stats(pose), "eq53": _stats(ref)}
+    return {"pose": _stats(pose), "eq53": _stats(ref), "refused": refused}
 
 
 def orientation_sensitivity(
     scenes: list[Scene], rng: np.random.Generator, degrees=(1.0, 5.0)
 ) -> dict:
-    """Position error when the setup's orientation is off by `deg` about a random axis."""
+    """Position error when the setup's orientation is off by `deg` about a random axis (the
+    outlier screen off: the figure is the sensitivity, not what the screen makes of it)."""
     out = {}
     for deg in degrees:
         errors = []
@@ -170,7 +175,8 @@ def orientation_sensitivity(
             from theodolite.laser.rotation import to_euler_deg
 
             setup = scene.setup().with_changes(orientation_deg=tuple(to_euler_deg(wrong)))
-            errors.append(_err(_solve(scene, seen.hits, setup=setup).position_mm, seen.truth))
+            fix = _solve(scene, seen.hits, PoseSettings(outlier_sigmas=np.inf), setup)
+            errors.append(_err(fix.position_mm, seen.truth))
         out[f"{deg:g}_deg"] = _stats(errors)
     return out
 
@@ -258,9 +264,14 @@ def repeatability(fixes: int, rng: np.random.Generator, sigma_rad: float | None 
     setup = scene.setup().with_changes(angle_noise_deg=float(np.rad2deg(sigma)))
     solver = PoseSolver(setup)
     pos, ref, std = [], [], []
+    refused = 0
     for _ in range(fixes):
         seen = look(scene, rng, sigma)
-        fix = solver.solve(seen.hits)
+        try:
+            fix = solver.solve(seen.hits)
+        except PoseRefused:
+            refused += 1
+            continue
         pos.append(fix.position_mm)
         std.append(fix.std_mm)
         ref.append(eq53(seen.hits, seen.widths, THESIS_BASELINE_MM))
@@ -269,7 +280,8 @@ def repeatability(fixes: int, rng: np.random.Generator, sigma_rad: float | None 
     return {
         "point_mm": point.tolist(),
         "sigma_deg": float(np.rad2deg(sigma)),
-        "fixes": fixes,
+        "fixes": len(pos),
+        "refused": refused,
         "hits_per_fix": len(seen.hits),
         "measured_std_mm": measured.tolist(),
         "predicted_std_mm": predicted.tolist(),
@@ -309,7 +321,10 @@ def reflections(scenes: list[Scene], rng: np.random.Generator, share: float = 0.
                 continue
             hits, widths = _with_reflection(seen, rng)
             solver = PoseSolver(scene.setup())
-            clean = solver.solve(seen.hits)
+            try:
+                clean = solver.solve(seen.hits)
+            except PoseRefused:
+                continue  # no reference fix to compare with
             try:
                 fix = solver.solve(hits)
             except PoseRefused as exc:
@@ -431,7 +446,7 @@ def motion(path, length_mm: float, speed_mm_s: float, rng: np.random.Generator) 
     per_fix, moving = PoseSolver(setup), MotionEstimator(setup)
     latest: dict[int, tuple] = {}
     fresh: set[int] = set()
-    e_fix, e_motion, e_eq53, speeds = [], [], [], []
+    e_fix, e_motion, e_eq53, speeds, refused = [], [], [], [], 0
     for stamp, m, hits, widths in moving_captures(path, duration, speed_mm_s, rng):
         latest[m] = (hits, widths)
         moving.add(m, hits)
@@ -442,8 +457,12 @@ def motion(path, length_mm: float, speed_mm_s: float, rng: np.random.Generator) 
         truth = _moving_scene(path, speed_mm_s * min(stamp, duration), base).reference_point_mm()
         all_hits = [h for hs, _ in latest.values() for h in hs]
         all_widths = {k: v for _, w in latest.values() for k, v in w.items()}
-        e_fix.append(_err(per_fix.solve(all_hits).position_mm, truth))
-        fix = moving.solve_window()
+        try:
+            e_fix.append(_err(per_fix.solve(all_hits).position_mm, truth))
+            fix = moving.solve_window()
+        except PoseRefused:
+            refused += 1
+            continue
         if fix.velocity_mm_s is not None:
             e_motion.append(_err(fix.position_mm, truth))
             speeds.append(float(np.linalg.norm(fix.velocity_mm_s)))
@@ -453,6 +472,7 @@ def motion(path, length_mm: float, speed_mm_s: float, rng: np.random.Generator) 
     return {
         "speed_mm_s": speed_mm_s,
         "fixes": len(e_fix),
+        "refused": refused,
         "motion": _stats(e_motion),
         "per_fix": _stats(e_fix),
         "eq53": _stats(e_eq53),
