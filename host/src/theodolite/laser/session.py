@@ -34,6 +34,7 @@ if TYPE_CHECKING:
 
 TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
 TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
+REACQUIRE_AFTER_EMPTY = 2  # tracking windows of one laser served running without a hit
 TRACK_STATS_EVERY_S = 10.0  # frame statistics this often during a session
 WAIT_STEP_S = 0.5  # without a live view: how often the session drains the view, checks the clock
 READER_JOIN_S = 2.0  # how long the end of a session waits for the reader thread
@@ -110,10 +111,12 @@ class WindowFollower:
     """Tracking mode in closed loop. The CCPU acquires first (a revolution per laser: its
     tracking windows are empty after reset); every capture that hit aims its laser's next
     window at its pulses plus a margin (SET_WINDOW back to the CCPU), and once every laser
-    has a window the CCPU is switched to tracking. A tracking window served without a hit
-    (the receiver moved out, or was blocked) sends the CCPU back to acquisition; one the CCPU
-    could not serve in time (MISSED: another laser's window overlapped it) keeps its window.
-    Runs on the reader thread, as Pipeline.on_capture."""
+    has a window the CCPU is switched to tracking. A laser whose tracking window is served
+    twice running without a hit (the receiver moved out, or was blocked) sends the CCPU back
+    to acquisition; once is not enough, since the switch to tracking can come while a window
+    is already open and its pulse is then cut. A window the CCPU could not serve in time
+    (MISSED: another laser's window overlapped it) keeps its window. Runs on the reader
+    thread, as Pipeline.on_capture."""
 
     def __init__(
         self,
@@ -128,6 +131,7 @@ class WindowFollower:
         self.commands = commands or CommandEncoder()
         self.tracking = False  # the CCPU was told to track
         self._aimed: set[int] = set()  # lasers with a window since the last acquisition
+        self._empty: dict[int, int] = {}  # per laser: tracking windows served without a hit
 
     def start(self) -> None:
         self.port.write(self.commands.set_mode("acquisition"))
@@ -135,10 +139,14 @@ class WindowFollower:
     def __call__(self, capture: Capture) -> None:
         if not capture.hit:
             if self.tracking and not capture.has("MISSED"):
-                self.tracking = False
-                self._aimed.clear()
-                self.port.write(self.commands.set_mode("acquisition"))
+                self._empty[capture.laser] = self._empty.get(capture.laser, 0) + 1
+                if self._empty[capture.laser] >= REACQUIRE_AFTER_EMPTY:
+                    self.tracking = False
+                    self._aimed.clear()
+                    self._empty.clear()
+                    self.port.write(self.commands.set_mode("acquisition"))
             return
+        self._empty.pop(capture.laser, None)
         try:
             lo, hi = tracking_window(capture, self.setup, self.margin_deg)
         except AngleError:
