@@ -93,4 +93,4 @@ class SearchObjective:
                 np.matmul(block, self._num, out=y)
                 np.matmul(block, self._den, out=x)
                 theta = fastatan.abs_atan2(y, x, (work[0], work[1]))
-                out[i : i + len(block)] = np.einsum("ij,ij->i", theta, theta)
+                np.vecdot(theta, theta, out=out[i : i + len(block)])
