@@ -23,6 +23,7 @@ QUICK = [
     "quad_decoder:prove_4x",
     "quad_decoder:prove_x2",
     "frame_queue:prove",
+    "laser_sequencer:prove",
 ]
 
 

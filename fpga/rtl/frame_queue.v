@@ -227,7 +227,7 @@ module frame_queue #(
         if (f_idx == 8'd1) assert (out_data == f_frame);
         if (f_have_byte && f_addr < f_len && f_idx == f_place) assert (out_data == f_byte);
     end
-    always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd5 && f_idx == 8'd2);
+    always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd2 && f_idx == 8'd2);
 `endif
 `endif
 

@@ -411,6 +411,94 @@ module laser_sequencer #(
         end
     end
 
+`ifdef FORMAL
+    // The shadows, on every clock, for any inputs: on_reg is state_reg == S_ON; the mode
+    // flags, the laser enables and the captures' accept follow what they are registered from a
+    // clock later; each window-counter section's zero flag is its section == 0.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+
+    always @(*) if (f_past_valid) begin
+        assert (on_reg == (state_reg == S_ON));
+        assert (state_reg <= S_SEL);
+    end
+    always @(posedge clk) if (f_past_valid) begin
+        assert (mode_acq_reg == ($past(mode) == CCPU_MODE_ACQUISITION));
+        assert (mode_track_reg == ($past(mode) == CCPU_MODE_TRACKING));
+        assert (accept_reg == $past(on_reg && listening));
+        if ($past(rst) || !$past(laser_state)) assert (laser_en == {LASERS{1'b0}});
+        else assert (laser_en == ({{(LASERS-1){1'b0}}, 1'b1} << $past(active_reg)));
+    end
+    generate
+        for (i = 0; i < NSEC; i = i + 1) begin : f_remaining
+            always @(*) assert (sec_zero[i] == (remaining[i].sec_reg == 0));
+        end
+    endgenerate
+
+`ifdef LASER_SEQUENCER_PROGRESS
+    // No state waits without a bound, in acquisition: with a frame writer that answers within
+    // F_WRITE clocks and motors that step and pass their beam-break, or are reported stalled
+    // (the angle counter's timeout), within F_QUIET clocks, every state is left within its bound below, so each
+    // enabled laser's window comes, or its stall is reported, in a bounded time.
+    localparam integer F_WRITE = 3;
+    localparam integer F_QUIET = 3;
+    always @(*) begin
+        assume (mode == CCPU_MODE_ACQUISITION);
+        assume (laser_mask != {LASERS{1'b0}});
+        if (f_past_valid) assume (!rst);  // the reset at the start only
+    end
+    always @(posedge clk) if (f_past_valid) assume (laser_mask == $past(laser_mask));
+    reg [3:0] f_write_wait = 4'd0;
+    always @(posedge clk) f_write_wait <= (frame_start || (f_write_wait != 0 && !frame_done))
+                                          ? f_write_wait + 4'd1 : 4'd0;
+    always @(*) if (f_write_wait >= F_WRITE) assume (frame_done);
+    always @(*) if (frame_done) assume (f_write_wait != 0);
+    genvar f_g;
+    generate
+        for (f_g = 0; f_g < LASERS; f_g = f_g + 1) begin : f_motor
+            reg [3:0] f_no_step = 4'd0;
+            reg [3:0] f_no_beam = 4'd0;
+            reg       f_zeroed = 1'b0;   // as the angle counter: a beam-break has been seen
+            always @(posedge clk) begin
+                if (beam_rise[f_g]) f_zeroed <= 1'b1;
+                f_no_step <= steps[f_g] ? 4'd0 : (f_no_step == 4'hF) ? 4'hF : f_no_step + 4'd1;
+                f_no_beam <= beam_rise[f_g] ? 4'd0 : (f_no_beam == 4'hF) ? 4'hF : f_no_beam + 4'd1;
+            end
+            always @(*) begin
+                if (f_no_step >= F_QUIET || f_no_beam >= F_QUIET) assume (stalled[f_g]);
+                assume (rev_counts[f_g*W +: W] <= COUNTS_PER_REV && rev_counts[f_g*W +: W] != 0);
+                assume (zeroed[f_g] == f_zeroed);
+            end
+        end
+    endgenerate
+
+    // clocks in the present state
+    reg [3:0] f_state_q = S_IDLE;
+    reg [7:0] f_dwell_q = 8'd0;
+    wire [7:0] f_dwell = (state_reg != f_state_q) ? 8'd0
+                         : (f_dwell_q == 8'hFF) ? 8'hFF : f_dwell_q + 8'd1;
+    always @(posedge clk) begin
+        f_state_q <= state_reg;
+        f_dwell_q <= f_dwell;
+    end
+    // S_ON: the revolution's steps (at most COUNTS_PER_REV, one each F_QUIET clocks, after the
+    // switch-on wait) or a stall; S_DRAIN: DRAIN_STEPS steps or a stall
+    localparam integer F_ON_MAX = SWITCH_ON_CLOCKS + (COUNTS_PER_REV + 2) * (F_QUIET + 1) + 4;
+    localparam integer F_DRAIN_MAX = (DRAIN_STEPS + 1) * (F_QUIET + 1) + 4;
+    always @(*) if (f_past_valid && !rst) begin
+        case (state_reg)
+            S_PICK: assert (f_dwell <= F_QUIET + 4);
+            S_ON: assert (f_dwell <= F_ON_MAX);
+            S_DRAIN: assert (f_dwell <= F_DRAIN_MAX);
+            S_WRITE: assert (f_dwell <= F_WRITE + 2);
+            default: assert (f_dwell <= 2);
+        endcase
+    end
+    always @(*) cover (f_past_valid && state_reg == S_WRITE && flags_reg == 8'd0);
+`endif
+`endif
+
 endmodule
 
 `default_nettype wire
