@@ -23,6 +23,7 @@ QUICK = [
     "quad_decoder:prove_4x",
     "quad_decoder:prove_x2",
     "frame_queue:prove",
+    "frame_queue:prove_order",
     "laser_sequencer:prove",
 ]
 

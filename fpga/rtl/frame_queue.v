@@ -203,15 +203,17 @@ module frame_queue #(
     reg        f_committed = 1'b0;
     reg  [6:0] f_len = 7'd0;
     wire       f_out = out_valid && out_ready;
+    reg        f_read_done = 1'b0;     // the tracked frame has been read out
+    always @(posedge clk) if (f_out && out_last && f_read == f_frame) f_read_done <= 1'b1;
     wire [7:0] f_place = (f_addr == 7'd0) ? 8'd0 : {1'b0, f_addr} + 8'd1;
     always @(posedge clk) if (!rst) begin
-        if (wr_en && !full && f_written == f_frame && wr_addr == f_addr) begin
+        if (!f_committed && wr_en && !full && f_written == f_frame && wr_addr == f_addr) begin
             f_have_byte <= 1'b1;
             f_byte <= wr_data;
         end
         if (wr_advance) begin
             f_written <= f_written + 8'd1;
-            if (f_written == f_frame) begin
+            if (!f_committed && f_written == f_frame) begin
                 f_committed <= 1'b1;
                 f_len <= wr_len;
             end
@@ -221,11 +223,36 @@ module frame_queue #(
             if (out_last) f_read <= f_read + 8'd1;
         end
     end
-    always @(*) if (f_past_valid && f_out && f_read == f_frame) begin
+    always @(*) if (f_past_valid && f_out && f_read == f_frame && !f_read_done) begin
         assert (f_committed);
         assert (out_last == (f_idx == {1'b0, f_len}));
         if (f_idx == 8'd1) assert (out_data == f_frame);
         if (f_have_byte && f_addr < f_len && f_idx == f_place) assert (out_data == f_byte);
+    end
+    // lemmas that keep each step's work small: the reader's registers against the counts
+    // here, and the tracked frame's byte and length in its slot until it is read out
+    wire       f_ending = (rstate_reg == R_NEXT) && out_last_reg;  // f_read has counted it
+    wire [SLOT_W-1:0] f_slot = f_frame[SLOT_W-1:0];
+    always @(*) if (f_past_valid) begin
+        assert (wr_ptr_reg == f_written[SLOT_W-1:0]);
+        assert (rd_ptr_reg + f_ending == f_read[SLOT_W-1:0]);
+        assert (seq_reg + f_ending == f_read);
+        assert (f_written - f_read == {{(8-SLOT_W-1){1'b0}}, f_count} - rd_done_reg);
+        if (rstate_reg == R_IDLE) assert (f_idx == 8'd0);
+        if (rstate_reg == R_FETCH || rstate_reg == R_LOAD || rstate_reg == R_SEND) begin
+            assert (f_idx == idx_reg);
+            assert (rd_addr_reg == {rd_slot, (idx_reg == 8'd0) ? 7'd0 : idx_reg[6:0] - 7'd1});
+        end
+        if (rstate_reg == R_NEXT) assert (f_idx == (out_last_reg ? 8'd0 : idx_reg + 8'd1));
+        if (rstate_reg == R_LOAD || rstate_reg == R_SEND) assert (mem_q == mem[rd_addr_reg]);
+        if (rstate_reg == R_SEND) assert (out_data_reg == (at_seq_reg ? seq_reg : mem_q));
+        if (f_have_byte && !f_read_done) assert (mem[{f_slot, f_addr}] == f_byte);
+        if (f_committed && !f_read_done) assert (len_mem[f_slot] == f_len);
+        // the tracked frame is still to come, in the queue, or read out (the counts wrap)
+        if (f_have_byte && !f_committed) assert (f_written == f_frame);
+        if (f_read_done) assert (f_committed);
+        if (!f_committed) assert (f_frame - f_read >= f_written - f_read);
+        if (f_committed && !f_read_done) assert (f_frame - f_read < f_written - f_read);
     end
     always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd2 && f_idx == 8'd2);
 `endif
