@@ -234,6 +234,7 @@ class CcpuBench:
             "quantisation_deg": 360.0 / (self.cfg.counts_per_rev * self.bench.clocks_per_count),
             "bench": asdict(self.bench),
             "rx": self.rx_chunks,
+            "rx_start_ns": self.sink.bit_times_ns,  # each received byte's start bit
         }
 
 

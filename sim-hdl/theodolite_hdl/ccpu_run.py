@@ -22,7 +22,12 @@ CCPU_RTL = [
     "slip_tx.v",
     "uart_tx.v",
     "uart_rx.v",
-    "cmd_rx.v",
+    "slip_rx.v",
+    "cmd_decoder.v",
+    "frame_writer.v",
+    "status_regs.v",
+    "us_tick.v",
+    "step_timer.v",
     "reg_copy.v",
 ]
 
@@ -33,9 +38,15 @@ def build(bench: BenchConfig, simulator: str = "icarus") -> Path:
 
 
 def run(
-    bench: BenchConfig, seed: int = 1, simulator: str = "icarus", prebuilt: bool = False
+    bench: BenchConfig,
+    seed: int = 1,
+    simulator: str = "icarus",
+    prebuilt: bool = False,
+    netlist: Path | None = None,
 ) -> dict:
-    """One run in its own directory (events.txt, results), so runs in parallel never mix."""
+    """One run in its own directory (events.txt, results), so runs in parallel never mix.
+    netlist: ccpu_top synthesised for these parameters (theodolite_hdl.gatesim) instead of
+    the RTL."""
     params = bench.hdl_parameters()
     BUILD_ROOT.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ccpu-run-", dir=BUILD_ROOT) as tmp:
@@ -52,5 +63,6 @@ def run(
             test_dir=run_dir,
             simulator=simulator,
             prebuilt=prebuilt,
+            netlist=netlist,
         )
         return json.loads((run_dir / RESULT_FILE).read_text())

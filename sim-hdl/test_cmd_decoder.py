@@ -1,5 +1,6 @@
-"""cmd_rx: every command in protocol/ccpu.toml is applied; corrupt, unknown, short and
-out-of-range frames change nothing and count as errors."""
+"""cmd_decoder: every command in protocol/ccpu.toml is applied; corrupt, unknown, short,
+spoiled and out-of-range frames change nothing and count as errors. The bench plays slip_rx's
+strobes: the unstuffed payload || crc, then the frame's END."""
 
 from __future__ import annotations
 
@@ -9,9 +10,13 @@ from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
 from theodolite.protocol import messages
 from theodolite.protocol.ccpu_spec import PROTOCOL
-from theodolite.protocol.slip import encode_frame
+from theodolite.protocol.crc import crc16
 from theodolite_hdl.bench_util import reset
 from theodolite_hdl.hdl_runner import run_bench
+
+
+def framed(payload: bytes) -> bytes:
+    return payload + crc16(payload).to_bytes(2, "big")
 
 
 class TB:
@@ -20,8 +25,8 @@ class TB:
         self.ok = 0
         self.errors = 0
         self.status_requests = 0
-        dut.rx_valid.value = 0
-        dut.rx_data.value = 0
+        for name in ("in_data", "in_data_valid", "in_frame_end", "in_bad_escape", "in_aborted"):
+            getattr(dut, name).value = 0
         cocotb.start_soon(self._count())
 
     async def _count(self):
@@ -31,19 +36,22 @@ class TB:
             self.errors += int(self.dut.cmd_error.value)
             self.status_requests += int(self.dut.status_request.value)
 
-    async def bytes_in(self, data: bytes):
+    async def strobe(self, name: str, data: int = 0):
+        await FallingEdge(self.dut.clk)
+        self.dut.in_data.value = data
+        getattr(self.dut, name).value = 1
+        await FallingEdge(self.dut.clk)
+        getattr(self.dut, name).value = 0
+        await ClockCycles(self.dut.clk, 3)  # bytes are a UART byte time apart
+
+    async def frame(self, data: bytes, end: str = "in_frame_end"):
         for byte in data:
-            await FallingEdge(self.dut.clk)
-            self.dut.rx_data.value = byte
-            self.dut.rx_valid.value = 1
-            await FallingEdge(self.dut.clk)
-            self.dut.rx_valid.value = 0
-            await ClockCycles(self.dut.clk, 2)
-        await ClockCycles(self.dut.clk, 3)
+            await self.strobe("in_data_valid", byte)
+        await self.strobe(end)
+        await ClockCycles(self.dut.clk, 4)
 
     async def command(self, name: str, seq: int, **fields):
-        payload = messages.encode(PROTOCOL, name, "to_device", seq, **fields)
-        await self.bytes_in(encode_frame(payload))
+        await self.frame(framed(messages.encode(PROTOCOL, name, "to_device", seq, **fields)))
 
 
 def window(dut, laser: int) -> tuple[int, int]:
@@ -58,7 +66,7 @@ async def commands_are_applied(dut):
     assert int(dut.mode.value) == 1 and int(dut.laser_mask.value) == 0b111  # defaults
     await tb.command("SET_MODE", 7, mode=2)
     assert int(dut.mode.value) == 2 and int(dut.last_seq.value) == 7
-    await tb.command("SET_WINDOW", 8, laser=1, lo=0xC0DB0102, hi=20000)  # needs stuffing
+    await tb.command("SET_WINDOW", 8, laser=1, lo=0xC0DB0102, hi=20000)
     assert window(dut, 1) == (0xC0DB0102, 20000) and window(dut, 0) == (0, 0)
     await tb.command("SET_WINDOW", 9, laser=2, lo=20000, hi=300)
     assert window(dut, 2) == (20000, 300)
@@ -76,22 +84,30 @@ async def bad_frames_change_nothing(dut):
     tb = TB(dut)
     await reset(dut)
     good = messages.encode(PROTOCOL, "SET_MODE", "to_device", 1, mode=2)
-    corrupt = bytearray(encode_frame(good))
+    corrupt = bytearray(framed(good))
     corrupt[3] ^= 0x01  # a CRC byte flipped
-    await tb.bytes_in(bytes(corrupt))
-    await tb.bytes_in(encode_frame(bytes([0x10, 2, 9])))  # SET_MODE with mode 9: out of range
-    await tb.bytes_in(encode_frame(bytes([0x10, 3])))  # SET_MODE without its body
-    await tb.bytes_in(encode_frame(bytes([0x55, 4, 0])))  # unknown type
-    await tb.bytes_in(bytes([0xC0, 0x10, 0x05, 0xDB, 0x01, 0xC0]))  # bad stuffing
-    await tb.bytes_in(bytes([0xC0]) + bytes(40) + bytes([0xC0]))  # oversized
-    await tb.bytes_in(bytes([0xC0, 0xC0, 0xC0]))  # idle line: nothing
-    await tb.command("SET_WINDOW", 5, laser=3, lo=1, hi=2)  # no laser 3
-    assert tb.errors == 7 and tb.ok == 0
+    await tb.frame(bytes(corrupt))
+    await tb.frame(framed(bytes([0x10, 2, 9])))  # SET_MODE with mode 9: out of range
+    await tb.frame(framed(bytes([0x10, 3])))  # SET_MODE without its body
+    await tb.frame(framed(bytes([0x55, 4, 0])))  # unknown type
+    await tb.frame(framed(bytes(40)))  # oversized
+    await tb.frame(
+        framed(messages.encode(PROTOCOL, "SET_WINDOW", "to_device", 5, laser=3, lo=1, hi=2))
+    )  # no laser 3
+    # a bad escape inside an otherwise good frame spoils it
+    data = framed(good)
+    for byte in data[:2]:
+        await tb.strobe("in_data_valid", byte)
+    await tb.strobe("in_bad_escape")
+    await tb.frame(data[2:])
+    await tb.frame(data[:3], end="in_aborted")  # ESC then END: refused at once
+    await tb.frame(b"")  # idle line: nothing
+    assert tb.errors == 8 and tb.ok == 0
     assert int(dut.mode.value) == 1
-    await tb.bytes_in(encode_frame(good))  # the decoder has resynchronised
+    await tb.frame(framed(good))  # the decoder has resynchronised
     assert tb.ok == 1 and int(dut.mode.value) == 2
 
 
 @pytest.mark.hdl
-def test_cmd_rx():
-    run_bench("tb_cmd_rx", ["cmd_rx.v"], "test_cmd_rx", {}, seed=29)
+def test_cmd_decoder():
+    run_bench("tb_cmd_decoder", ["cmd_decoder.v"], "test_cmd_decoder", {}, seed=29)

@@ -1,11 +1,11 @@
 `timescale 1ns / 1ps
 `default_nettype none
 
-// Command receiver: SLIP frames from uart_rx bytes, CRC-16/CCITT-FALSE checked over
-// payload || crc, then decoded into the configuration registers the CCPU runs from. A frame that
-// fails (CRC, stuffing, length, unknown type, value out of range) changes nothing and pulses
-// cmd_error; an accepted one pulses cmd_ok with its sequence number.
-module cmd_rx #(
+// Command decoder: the frames slip_rx unstuffs, CRC-16/CCITT-FALSE checked over payload || crc,
+// decoded into the configuration registers the CCPU runs from. A frame that fails (CRC,
+// stuffing, length, unknown type, value out of range) changes nothing and pulses cmd_error; an
+// accepted one pulses cmd_ok with its sequence number.
+module cmd_decoder #(
     parameter integer LASERS = 3,
     parameter integer COUNTER_WIDTH = 32,
     parameter integer AGE_W = 24,
@@ -15,8 +15,12 @@ module cmd_rx #(
 ) (
     input  wire                            clk,
     input  wire                            rst,
-    input  wire [7:0]                      rx_data,
-    input  wire                            rx_valid,
+    // slip_rx's strobes (at most one a clock)
+    input  wire [7:0]                      in_data,
+    input  wire                            in_data_valid,
+    input  wire                            in_frame_end,
+    input  wire                            in_bad_escape,
+    input  wire                            in_aborted,
 
     output wire [7:0]                      mode,
     output wire [LASERS-1:0]               laser_mask,
@@ -33,18 +37,47 @@ module cmd_rx #(
     /* verilator lint_off UNUSEDPARAM */
     `include "ccpu_protocol.vh"
     /* verilator lint_on UNUSEDPARAM */
+    `include "frame_crc.vh"
 
     localparam integer MAX_BYTES = 16;  // longest command: 2 + 9 + 2 bytes
     localparam integer W = COUNTER_WIDTH;
+
+    // ------------------------------------------------------------ state
+    // One-hot: receiving bytes; an END closed a non-empty frame: classify it; classified: apply
+    // it or refuse it, then start afresh. Each verdict is a strobe in the apply clock that is
+    // also its registers' enable.
+    localparam integer S_RECEIVE = 0, S_DECIDE = 1, S_APPLY = 2;
+    localparam [2:0] RECEIVE = 3'b001 << S_RECEIVE, DECIDE = 3'b001 << S_DECIDE,
+                     APPLY = 3'b001 << S_APPLY;
+    reg  [2:0] state_reg = RECEIVE;
+    reg  [2:0] state_next;
+    wire       receiving = state_reg[S_RECEIVE];
+    wire       deciding = state_reg[S_DECIDE];
+    wire       applying = state_reg[S_APPLY];
 
     reg [7:0]  buf_mem [0:MAX_BYTES-1];
     // payload + crc bytes so far, one-hot (bit n: n bytes), so that the buffer's write enables
     // and the length checks are single bits
     localparam [MAX_BYTES:0] N_NONE = {{MAX_BYTES{1'b0}}, 1'b1};
     reg [MAX_BYTES:0] n_reg = N_NONE;
-    reg        esc_reg = 1'b0;
     reg        bad_reg = 1'b0;        // overflow or bad stuffing in this frame
     reg [15:0] crc_reg = FRAME_CRC_INIT;
+
+    // an empty frame is idle line
+    wire frame_closed = receiving && in_frame_end && (!n_reg[0] || bad_reg);
+
+    always @(*) begin
+        state_next = state_reg;
+        case (1'b1)  // one-hot
+            state_reg[S_RECEIVE]: if (frame_closed) state_next = DECIDE;
+            state_reg[S_DECIDE]: state_next = APPLY;
+            state_reg[S_APPLY]: state_next = RECEIVE;
+            default: state_next = RECEIVE;
+        endcase
+        if (rst) state_next = RECEIVE;
+    end
+
+    always @(posedge clk) state_reg <= state_next;
 
     reg [7:0]              mode_reg = DEFAULT_MODE;
     reg [LASERS-1:0]       mask_reg = {LASERS{1'b1}};
@@ -68,49 +101,7 @@ module cmd_rx #(
     assign cmd_error = err_reg;
     assign last_seq = seq_reg;
 
-    `include "frame_crc.vh"
-
-    // rx_data holds each byte until the next one (uart_rx's data register), so its SLIP codes
-    // are compared into registers first and the byte is classified from them a clock later
-    reg rx_valid_q = 1'b0;
-    reg code_end_q = 1'b0;
-    reg code_esc_q = 1'b0;
-    reg code_esc_end_q = 1'b0;
-    reg code_esc_esc_q = 1'b0;
-    always @(posedge clk) begin
-        rx_valid_q <= rx_valid;
-        code_end_q <= (rx_data == SLIP_END);
-        code_esc_q <= (rx_data == SLIP_ESC);
-        code_esc_end_q <= (rx_data == SLIP_ESC_END);
-        code_esc_esc_q <= (rx_data == SLIP_ESC_ESC);
-    end
-    wire is_end = code_end_q;
-    wire is_esc = code_esc_q;
-    wire [7:0] unstuffed = code_esc_end_q ? SLIP_END : SLIP_ESC;
-    wire bad_escape = esc_reg && (is_end || (!code_esc_end_q && !code_esc_esc_q));
-    wire [7:0] byte_in = esc_reg ? unstuffed : rx_data;
-
-    // each received byte is classified into registers first (bytes are a UART byte time apart,
-    // so esc_reg has settled by the next one): the buffer's enables start at registers
-    reg       in_valid_q = 1'b0;
-    reg [7:0] in_byte_q = 8'd0;
-    reg       in_data_q = 1'b0;       // a payload byte: not END, ESC or a bad escape
-    reg       in_end_q = 1'b0;        // END outside an escape: the frame is complete
-    reg       in_esc_q = 1'b0;        // ESC outside an escape
-    reg       in_bad_q = 1'b0;        // an escape not followed by ESC_END or ESC_ESC
-    reg       in_bad_end_q = 1'b0;    // ESC then END
-    wire      in_data = !(is_end && !esc_reg) && !(is_esc && !esc_reg);
-    always @(posedge clk) begin
-        in_valid_q <= rx_valid_q;
-        in_byte_q <= byte_in;
-        in_data_q <= rx_valid_q && in_data && !bad_escape;
-        in_end_q <= is_end && !esc_reg;
-        in_esc_q <= is_esc && !esc_reg;
-        in_bad_q <= bad_escape;
-        in_bad_end_q <= bad_escape && is_end;
-    end
-
-    // decoded fields of the frame in the buffer
+    // ------------------------------------------------------------ the frame in the buffer
     localparam [4:0] N_STATUS = CCPU_CMD_STATUS_LEN[4:0] + 5'd4;  // type, seq, body, crc
     localparam [4:0] N_MODE = CCPU_CMD_SET_MODE_LEN[4:0] + 5'd4;
     localparam [4:0] N_WINDOW = CCPU_CMD_SET_WINDOW_LEN[4:0] + 5'd4;
@@ -124,8 +115,8 @@ module cmd_rx #(
     wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
 
     // What the frame in the buffer would be, registered from the buffer, the count and the CRC
-    // on every clock: they settle a clock after each byte, long before the frame's END is
-    // classified (the next byte is at least a UART byte time away).
+    // on every clock: they settle a clock after each byte, long before the frame's END arrives
+    // (the next byte is at least a UART byte time away).
     reg              crc_zero_reg = 1'b0;
     reg              type_status_reg = 1'b0;  // each: type and length of that command
     reg              type_mode_reg = 1'b0;
@@ -149,10 +140,7 @@ module cmd_rx #(
                        || (type_window_reg && win_laser_reg != 0) || type_config_reg;
     end
 
-    // A frame is decided in two registered steps after its END is classified: first what it
-    // is (each verdict a strobe that is also its registers' enable), then applying it.
-    reg              decide_reg = 1'b0;     // an END closed a non-empty frame: classify it
-    reg              apply_reg = 1'b0;      // classified: apply or refuse
+    // ------------------------------------------------------------ verdicts
     reg              is_status_reg = 1'b0;  // each: a good frame (CRC, stuffing, length) of that
     reg              is_mode_reg = 1'b0;    // command, in its apply clock
     reg              is_config_reg = 1'b0;
@@ -160,9 +148,8 @@ module cmd_rx #(
     reg              accepted_reg = 1'b0;   // any of them: the frame is applied
 
     // every command is at least type, seq and crc, so a command length implies 4 bytes or more
-    wire good = decide_reg && !bad_reg && crc_zero_reg;
+    wire good = deciding && !bad_reg && crc_zero_reg;
     always @(posedge clk) begin
-        apply_reg <= decide_reg;
         is_status_reg <= good && type_status_reg;
         is_mode_reg <= good && type_mode_reg && mode_in_range_reg;
         is_config_reg <= good && type_config_reg;
@@ -170,11 +157,11 @@ module cmd_rx #(
         accepted_reg <= good && type_ok_reg;
     end
 
-    // the buffer, written through the one-hot index classified with the byte
+    // the buffer, written through the one-hot index
     integer k;
     always @(posedge clk) begin
         for (k = 0; k < MAX_BYTES; k = k + 1) begin
-            if (in_data_q && n_reg[k]) buf_mem[k] <= in_byte_q;
+            if (in_data_valid && n_reg[k]) buf_mem[k] <= in_data;
         end
     end
 
@@ -192,8 +179,7 @@ module cmd_rx #(
         // the verdicts are strobes in the apply clock, so the outputs take them directly
         status_req_reg <= is_status_reg;
         ok_reg <= accepted_reg;
-        err_reg <= 1'b0;
-        decide_reg <= 1'b0;
+        err_reg <= (applying && !accepted_reg) || (receiving && in_aborted);
         if (accepted_reg) seq_reg <= f_seq;
         // each register's enable is its own command's verdict (a strobe in the apply clock)
         if (is_mode_reg) mode_reg <= b0;
@@ -202,41 +188,20 @@ module cmd_rx #(
             glitch_reg <= b1;
             timeout_reg <= timeout_over_reg ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
         end
-        if (apply_reg) begin
-            // the frame decided last clock: apply it or refuse it, then start afresh
-            if (!accepted_reg) err_reg <= 1'b1;
+        if (applying || (receiving && in_aborted)) begin
+            // start afresh
             n_reg <= N_NONE;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
-        end else if (in_valid_q) begin
-            if (in_end_q) begin
-                // the frame is complete; an empty frame is idle line
-                if (!n_reg[0] || bad_reg) begin
-                    decide_reg <= 1'b1;
-                end
-            end else if (in_esc_q) begin
-                esc_reg <= 1'b1;
-            end else begin
-                esc_reg <= 1'b0;
-                if (in_bad_q || n_reg[MAX_BYTES]) begin
-                    bad_reg <= 1'b1;
-                end else begin
-                    n_reg <= {n_reg[MAX_BYTES-1:0], 1'b0};
-                    crc_reg <= crc_byte(crc_reg, in_byte_q);
-                end
-                if (in_bad_end_q) begin
-                    // ESC then END: refuse the frame and start afresh
-                    err_reg <= 1'b1;
-                    n_reg <= N_NONE;
-                    bad_reg <= 1'b0;
-                    crc_reg <= FRAME_CRC_INIT;
-                end
-            end
+        end else if (receiving && (in_bad_escape || (in_data_valid && n_reg[MAX_BYTES]))) begin
+            bad_reg <= 1'b1;
+        end else if (receiving && in_data_valid) begin
+            n_reg <= {n_reg[MAX_BYTES-1:0], 1'b0};
+            crc_reg <= crc_byte(crc_reg, in_data);
         end
         // last, and only on the control registers: the reset stays off the data enables
         if (rst) begin
             n_reg <= N_NONE;
-            esc_reg <= 1'b0;
             bad_reg <= 1'b0;
             crc_reg <= FRAME_CRC_INIT;
             mode_reg <= DEFAULT_MODE;

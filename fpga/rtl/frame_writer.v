@@ -1,0 +1,292 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// Frame writer: writes each CAPTURE and STATUS frame's bytes into frame_queue, a CAPTURE as
+// soon as the sequencer closes a window (or dropped, counted, when the queue is full), a STATUS
+// when status_regs says one is due and no CAPTURE waits.
+//
+// STATUS: one byte a clock from a word register. CAPTURE: two clocks a byte (low nibble, then
+// high), the nibbles shifted out of a chain: the header snapshot (laser, flags, rev_count,
+// start_count; loaded while idle) followed by the photodiode segments (chain_in; chain_shift
+// moves them). A frame slot whose nibble is padding (the high half of the laser byte, of each
+// u16 width and timing field and of each u8 pulse count, the top of a field wider than its
+// register) is zero and does not shift the chain; CAP_DATA marks the slots that do.
+module frame_writer #(
+    parameter integer LASERS = 3,
+    parameter integer COUNTER_WIDTH = 32,
+    parameter integer WIDTH_W = 8,   // photo_capture's pulse width register
+    parameter integer TIME_W = 12,   // photo_capture's dt/span registers
+    parameter integer CLK_HZ = 48_000_000
+) (
+    input  wire                            clk,
+    input  wire                            rst,
+
+    // what to write, and when
+    input  wire                            frame_start,   // strobe: a CAPTURE is ready
+    input  wire                            status_due,
+    input  wire                            queue_full,
+    output wire                            status_take,   // strobe: a STATUS starts
+    output wire                            capture_drop,  // strobe: a CAPTURE is dropped
+    output wire                            frame_done,    // strobe: the CAPTURE is written or dropped
+
+    // CAPTURE: the header, held from frame_start until the frame starts, and the chain
+    input  wire [$clog2(LASERS)-1:0]       laser,
+    input  wire [7:0]                      flags,
+    input  wire [COUNTER_WIDTH-1:0]        rev_count,
+    input  wire [COUNTER_WIDTH-1:0]        start_count,
+    input  wire [3:0]                      chain_in,
+    output wire                            chain_shift_next,  // chain_shift a clock ahead
+    output wire                            chain_shift,
+
+    // STATUS: the fields, read as the frame is written
+    input  wire [7:0]                      mode,
+    input  wire [LASERS-1:0]               laser_mask,
+    input  wire [15:0]                     faults,
+    input  wire [LASERS*COUNTER_WIDTH-1:0] rev_counts,
+    input  wire [7:0]                      cmds_ok,
+    input  wire [7:0]                      cmd_errors,
+    input  wire [7:0]                      frames_dropped,
+    input  wire [7:0]                      last_seq,
+
+    // frame_queue's write port
+    output wire [6:0]                      wr_addr,
+    output wire [7:0]                      wr_data,
+    output wire                            wr_en,
+    output wire                            wr_commit,
+    output wire [6:0]                      wr_len
+);
+
+    /* verilator lint_off UNUSEDPARAM */
+    `include "ccpu_protocol.vh"
+    /* verilator lint_on UNUSEDPARAM */
+
+    localparam integer W = COUNTER_WIDTH;
+    localparam integer AI = $clog2(LASERS);
+    localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
+    localparam integer STAT_BYTES = CCPU_STATUS_LEN;
+    localparam integer HDR_W = 4 + 8 + 2 * W;
+
+    // ------------------------------------------------------------ state
+    // One-hot. Leaving idle is decided a clock ahead from registers (go_*_reg), so the choice
+    // is off the state's enables; the conditions still hold when it is acted on, because only
+    // this writer commits to the queue and a decision waits for the last commit to land.
+    localparam integer S_IDLE = 0, S_STATUS = 1, S_CAPTURE = 2;
+    localparam [2:0] IDLE = 3'b001 << S_IDLE, STATUS = 3'b001 << S_STATUS,
+                     CAPTURE = 3'b001 << S_CAPTURE;
+    reg  [2:0] state_reg = IDLE;
+    reg  [2:0] state_next;
+    wire       idle = state_reg[S_IDLE];
+    wire       in_status = state_reg[S_STATUS];
+    wire       in_capture = state_reg[S_CAPTURE];
+
+    reg        go_cap_reg = 1'b0;
+    reg        go_drop_reg = 1'b0;
+    reg        go_stat_reg = 1'b0;
+    reg        flast_reg = 1'b0;  // this slot is the frame's last
+
+    always @(*) begin
+        state_next = state_reg;
+        case (1'b1)  // one-hot
+            state_reg[S_IDLE]:
+                if (go_cap_reg) state_next = CAPTURE;
+                else if (go_stat_reg) state_next = STATUS;
+            state_reg[S_STATUS], state_reg[S_CAPTURE]:
+                if (flast_reg) state_next = IDLE;
+            default: state_next = IDLE;
+        endcase
+        if (rst) state_next = IDLE;
+    end
+
+    always @(posedge clk) state_reg <= state_next;
+
+    // ------------------------------------------------------------ slots
+    // slot s = 2 * byte + high nibble; byte 0 is the type, the body follows in the order of
+    // protocol/ccpu.toml
+    function automatic [255:0] cap_data_slots(input integer unused);
+        integer s;
+        integer q;
+        begin
+            cap_data_slots = 256'd0;
+            for (s = 2; s < 2 * (CAP_BYTES + 1); s = s + 1) begin
+                q = s - 2;  // nibble of the body
+                if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
+                else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
+                else if (q < 52) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 x 6
+                else if (q < 68) cap_data_slots[s] = ((q - 52) % 4) < WIDTH_W / 4;  // width
+                else if (q < 132) cap_data_slots[s] = ((q - 68) % 4) < TIME_W / 4;  // u16 x 16
+                else cap_data_slots[s] = ((q - 132) % 2) == 0;             // pulses, u8 x 4
+            end
+        end
+    endfunction
+    localparam [255:0] CAP_DATA = cap_data_slots(0);
+    localparam [7:0]   CAP_LAST = 2 * CAP_BYTES[7:0] + 8'd1;  // the high nibble of the last byte
+    // CAP_DATA in a block RAM (a ROM), read every clock: the 8-input lookup costs no logic.
+    // data_ahead_reg is the RAM's output register, which has no initial value on an iCE40; it
+    // is read only in a CAPTURE, long after the first clock.
+    (* ram_style = "block" *) reg cap_data_rom [0:255];
+    integer ri;
+    initial begin
+        for (ri = 0; ri < 256; ri = ri + 1) cap_data_rom[ri] = CAP_DATA[ri];
+    end
+    reg        data_ahead_reg;
+    // CAPTURE: {fidx, half} + 3, the slot whose CAP_DATA bit is read (2 while idle, 3 from
+    // the frame's first slot) into data_ahead_reg, a clock later the slot after next
+    reg [7:0]  slot_ahead_reg = 8'd2;
+    always @(posedge clk) data_ahead_reg <= cap_data_rom[slot_ahead_reg];
+
+    reg [6:0]       fidx_reg = 7'd0;
+    reg             half_reg = 1'b0;   // CAPTURE: the high nibble of byte fidx_reg
+    reg             shift_ahead_reg = 1'b0;
+    reg             shift_reg = 1'b0;  // CAPTURE: this slot takes a nibble off the chain
+    reg [3:0]       lo_reg = 4'd0;
+    reg [HDR_W-1:0] hdr_reg = {HDR_W{1'b0}};
+    reg             done_reg = 1'b0;
+    reg             cap_pending_reg = 1'b0;
+
+    assign frame_done = done_reg;
+    assign status_take = go_stat_reg;
+    assign capture_drop = go_drop_reg;
+    assign chain_shift = shift_reg;
+    // shift_reg's next value: the slot's CAP_DATA bit in a CAPTURE, else zero (a STATUS starts
+    // from idle, where it is zero)
+    assign chain_shift_next = in_capture && shift_ahead_reg && !rst;
+
+    wire [3:0] laser_nibble = {{(4-AI){1'b0}}, laser};  // LASERS <= 16
+    wire [3:0] nibble = shift_reg ? hdr_reg[3:0] : 4'd0;
+    always @(posedge clk) begin
+        if (idle)
+            hdr_reg <= {start_count, rev_count, flags, laser_nibble};
+        else if (shift_reg)
+            hdr_reg <= {chain_in, hdr_reg[HDR_W-1:4]};
+    end
+
+    function [31:0] widen(input [W-1:0] v);
+        begin
+            widen = 32'd0;
+            widen[W-1:0] = v;
+        end
+    endfunction
+
+    // ------------------------------------------------------------ STATUS bytes
+    // The body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
+    // words. The word for bytes 4k+1..4k+4 is loaded whole into stat_word_reg as byte 4k is
+    // written (the type byte, or the last byte of the word before) and shifted out a byte a
+    // clock. The load is an AND-OR of the five words that are not constants under a one-hot
+    // select that is zero on the clocks that shift, ORed with the shifted word: two LUT levels.
+    wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
+    wire [31:0] stat_words [0:7];
+    genvar g;
+    generate
+        for (g = 0; g < 3; g = g + 1) begin : status_counts
+            if (g < LASERS) begin : present
+                assign stat_words[1 + g] = widen(rev_counts[g*W +: W]);
+            end else begin : absent
+                assign stat_words[1 + g] = 32'd0;
+            end
+        end
+    endgenerate
+    assign stat_words[0] = {mask_byte, faults, mode};
+    assign stat_words[4] = CLK_HZ;
+    assign stat_words[5] = CCPU_SCHEMA_HASH;
+    assign stat_words[6] = {last_seq, frames_dropped, cmd_errors, cmds_ok};
+    assign stat_words[7] = 32'd0;
+
+    reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word the next load takes
+    reg [7:0]  load_sel_reg = 8'd1;    // word_sel_reg on a clock that loads, else zero
+    reg        shifting_reg = 1'b0;    // a clock that shifts: not the last byte of a word
+    reg [31:0] stat_word_reg = 32'd0;
+    reg [31:0] picked;
+    integer    wi;
+    always @(*) begin
+        picked = 32'd0;
+        for (wi = 0; wi < 8; wi = wi + 1)
+            if (load_sel_reg[wi]) picked = picked | stat_words[wi];
+    end
+    always @(posedge clk) begin
+        if (!in_status) word_sel_reg <= 8'd1;
+        else if (fidx_reg[1:0] == 2'd2) word_sel_reg <= {word_sel_reg[6:0], 1'b0};
+        // (word_sel_reg does not move on the clock after byte 4k + 3)
+        if (!in_status) load_sel_reg <= 8'd1;
+        else load_sel_reg <= (fidx_reg[1:0] == 2'd3) ? word_sel_reg : 8'd0;
+        shifting_reg <= in_status && (fidx_reg[1:0] != 2'd3);
+        stat_word_reg <= picked | (shifting_reg ? {8'd0, stat_word_reg[31:8]} : 32'd0);
+    end
+
+    // ------------------------------------------------------------ the byte out
+    // the frame's type byte is next: its first byte (both slots of it in a CAPTURE)
+    reg        first_reg = 1'b1;
+    always @(posedge clk) first_reg <= idle || (first_reg && in_capture && !half_reg);
+    wire [7:0] stat_byte = first_reg ? CCPU_STATUS_TYPE : stat_word_reg[7:0];
+    wire [7:0] cap_byte = first_reg ? CCPU_CAPTURE_TYPE : {nibble, lo_reg};
+    wire [7:0] fbyte = in_capture ? cap_byte : stat_byte;
+
+    // the frame's last slot, registered: known a slot ahead since the slots count up one by one,
+    // from compares registered a clock before that (a slot is the one before the last)
+    reg        cap_last_reg = 1'b0;   // CAPTURE: this slot is CAP_LAST - 1
+    reg        stat_last_reg = 1'b0;  // STATUS: this byte is the one before the last
+    always @(posedge clk) begin
+        cap_last_reg <= (slot_ahead_reg == CAP_LAST + 8'd1);
+        stat_last_reg <= (fidx_reg == STAT_BYTES[6:0] - 7'd2);
+        flast_reg <= !rst && ((in_capture && cap_last_reg) || (in_status && stat_last_reg));
+    end
+
+    // the queue's write port, registered to keep the byte multiplexer off the RAM's path
+    reg [6:0] wr_addr_q = 7'd0;
+    reg [7:0] wr_data_q = 8'd0;
+    reg       wr_en_q = 1'b0;
+    reg       wr_commit_q = 1'b0;
+    reg [6:0] wr_len_q = 7'd0;
+    always @(posedge clk) begin
+        wr_addr_q <= fidx_reg;
+        wr_data_q <= fbyte;
+        wr_en_q <= in_status || (in_capture && half_reg);
+        wr_commit_q <= flast_reg;
+        wr_len_q <= in_capture ? CAP_BYTES[6:0] + 7'd1 : STAT_BYTES[6:0] + 7'd1;
+    end
+    assign wr_addr = wr_addr_q;
+    assign wr_data = wr_data_q;
+    assign wr_en = wr_en_q;
+    assign wr_commit = wr_commit_q;
+    assign wr_len = wr_len_q;
+
+    // ------------------------------------------------------------ decisions
+    // the decisions' common terms, kept as nets so each decision is two LUT levels (left to
+    // itself, synthesis chains them through LUTs it shares with the status bookkeeping)
+    (* keep *) wire writer_free = idle && !wr_commit_q && !go_stat_reg && !rst;
+    (* keep *) wire cap_ready = cap_pending_reg && !go_cap_reg && !go_drop_reg;
+    (* keep *) wire stat_ready = status_due && !cap_pending_reg && !go_cap_reg && !go_drop_reg;
+
+    // a clock ahead; a capture goes first (the commit of the frame before must have landed:
+    // `full` is decided on it)
+    always @(posedge clk) begin
+        go_cap_reg <= writer_free && cap_ready && !queue_full;
+        go_drop_reg <= writer_free && cap_ready && queue_full;
+        go_stat_reg <= writer_free && stat_ready && !queue_full;
+        done_reg <= go_drop_reg || (in_capture && flast_reg);
+        if (frame_start) cap_pending_reg <= 1'b1;
+        if (go_drop_reg || go_cap_reg) cap_pending_reg <= 1'b0;
+        if (rst) cap_pending_reg <= 1'b0;
+    end
+
+    // the slot counters and the chain's shift, by state
+    always @(posedge clk) begin
+        if (idle) begin
+            fidx_reg <= 7'd0;
+            half_reg <= 1'b0;
+            slot_ahead_reg <= go_cap_reg ? 8'd3 : 8'd2;
+            shift_ahead_reg <= CAP_DATA[1];
+        end
+        if (in_capture) begin
+            half_reg <= ~half_reg;
+            if (half_reg) fidx_reg <= fidx_reg + 7'd1;
+            else lo_reg <= nibble;
+            slot_ahead_reg <= slot_ahead_reg + 8'd1;
+            shift_ahead_reg <= data_ahead_reg;
+        end
+        if (in_status) fidx_reg <= fidx_reg + 7'd1;
+        shift_reg <= chain_shift_next;
+    end
+
+endmodule
+
+`default_nettype wire

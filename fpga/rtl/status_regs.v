@@ -1,0 +1,114 @@
+`timescale 1ns / 1ps
+`default_nettype none
+
+// STATUS bookkeeping: when the next STATUS is due, and what it reports. A STATUS is due once a
+// period, after every accepted command, on request and when a motor's stall state changes;
+// the faults seen since the last STATUS are kept as sticky bits and snapshotted (faults) when
+// the frame writer takes the STATUS (take), then cleared. The counters wrap at 255.
+module status_regs #(
+    parameter integer LASERS = 3,
+    parameter integer STATUS_PERIOD_US = 100_000
+) (
+    input  wire              clk,
+    input  wire              rst,
+    input  wire              tick_us,
+    input  wire [LASERS-1:0] stalled,
+    input  wire [LASERS-1:0] illegal,
+    input  wire              cmd_ok,
+    input  wire              cmd_error,
+    input  wire              status_request,
+    input  wire              take,      // strobe: the writer starts a STATUS from faults
+    input  wire              dropped,   // strobe: the writer dropped a CAPTURE (queue full)
+
+    output wire              due,
+    output wire [15:0]       faults,    // the snapshot for the STATUS being written
+    output wire [7:0]        cmds_ok,
+    output wire [7:0]        cmd_errors,
+    output wire [7:0]        frames_dropped
+);
+
+    /* verilator lint_off UNUSEDPARAM */
+    `include "ccpu_protocol.vh"
+    /* verilator lint_on UNUSEDPARAM */
+
+    localparam integer STATUS_W = $clog2(STATUS_PERIOD_US + 1);
+
+    // S_DUE: a STATUS is owed (from reset on: one STATUS right after reset)
+    localparam S_WAIT = 1'b0, S_DUE = 1'b1;
+    reg state_reg = S_DUE;
+    reg state_next;
+
+    reg [STATUS_W-1:0] timer_reg = {STATUS_W{1'b0}};
+    reg [LASERS-1:0]   stalled_seen_reg = {LASERS{1'b0}};
+    reg [LASERS-1:0]   illegal_sticky_reg = {LASERS{1'b0}};
+    reg                dropped_sticky_reg = 1'b0;
+    reg                cmd_err_sticky_reg = 1'b0;
+    reg [7:0]          cmds_ok_reg = 8'd0;
+    reg [7:0]          cmd_errors_reg = 8'd0;
+    reg [7:0]          dropped_reg = 8'd0;
+    reg [15:0]         faults_reg = 16'd0;
+    reg                poke_reg = 1'b0;       // a command, a request or a stall change
+    reg                timer_end_reg = 1'b0;  // the timer is at its last microsecond
+
+    assign due = state_reg == S_DUE;
+    assign faults = faults_reg;
+    assign cmds_ok = cmds_ok_reg;
+    assign cmd_errors = cmd_errors_reg;
+    assign frames_dropped = dropped_reg;
+
+    wire period_end = tick_us && timer_end_reg;
+
+    // A cause in the clock the STATUS is taken is reported by that STATUS: the snapshot takes
+    // the stall state of that clock, and the counters and last_seq are read as the frame is
+    // written, later. So the take wins.
+    always @(*) begin
+        state_next = state_reg;
+        if (period_end || poke_reg) state_next = S_DUE;
+        if (take) state_next = S_WAIT;
+        if (rst) state_next = S_DUE;
+    end
+
+    always @(posedge clk) state_reg <= state_next;
+
+    always @(posedge clk) begin
+        illegal_sticky_reg <= illegal_sticky_reg | illegal;
+        if (cmd_ok) cmds_ok_reg <= cmds_ok_reg + 8'd1;
+        if (cmd_error) begin
+            cmd_errors_reg <= cmd_errors_reg + 8'd1;
+            cmd_err_sticky_reg <= 1'b1;
+        end
+        stalled_seen_reg <= stalled;
+        // both registered, so a STATUS is due a clock after its cause (the timer moves once a
+        // microsecond, so its end is known long before the tick)
+        timer_end_reg <= (timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1);
+        poke_reg <= cmd_ok || status_request || stalled != stalled_seen_reg;
+        if (tick_us) timer_reg <= timer_end_reg ? {STATUS_W{1'b0}} : timer_reg + 1'b1;
+        if (dropped) begin
+            dropped_reg <= dropped_reg + 8'd1;
+            dropped_sticky_reg <= 1'b1;
+        end
+        if (take) begin
+            faults_reg <= 16'd0;
+            faults_reg[LASERS-1:0] <= stalled;
+            faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
+            faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
+            faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
+            illegal_sticky_reg <= {LASERS{1'b0}};
+            dropped_sticky_reg <= 1'b0;
+            cmd_err_sticky_reg <= 1'b0;
+        end
+        if (rst) begin
+            timer_reg <= {STATUS_W{1'b0}};
+            stalled_seen_reg <= {LASERS{1'b0}};
+            illegal_sticky_reg <= {LASERS{1'b0}};
+            dropped_sticky_reg <= 1'b0;
+            cmd_err_sticky_reg <= 1'b0;
+            cmds_ok_reg <= 8'd0;
+            cmd_errors_reg <= 8'd0;
+            dropped_reg <= 8'd0;
+        end
+    end
+
+endmodule
+
+`default_nettype wire
