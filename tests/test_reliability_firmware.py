@@ -192,11 +192,13 @@ def test_a_firmware_the_watchdog_resets_is_counted_from_mcusr(firmware_build, tm
 
 
 @pytest.mark.avr
-def test_sigkill_of_sim_board_stops_the_simulator_and_its_folder_is_removed(firmware_build):
+@pytest.mark.parametrize("mode", [[], ["--bootloader"]], ids=["elf", "bootloader"])
+def test_sigkill_of_sim_board_stops_the_simulator_and_its_folder_is_removed(firmware_build, mode):
+    """The folder holds the EEPROM, the control socket and, in bootloader mode, the flash."""
     from theodolite.dev.board import remove_orphaned_folders
 
     cli = subprocess.Popen(
-        [sys.executable, "-m", "theodolite.cli", "sim", "board"],
+        [sys.executable, "-m", "theodolite.cli", "sim", "board", *mode],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,

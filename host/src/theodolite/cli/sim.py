@@ -3,14 +3,12 @@ the simulators (what `make demo` runs). Both run the checkout's builds (theodoli
 
 from __future__ import annotations
 
-import contextlib
 import signal
 import sys
-import tempfile
 import threading
 from pathlib import Path
 
-from theodolite.cli import add_command
+from theodolite.cli import add_command, seed
 from theodolite.cli.laser import parse_floats, parse_position
 from theodolite.errors import TheodoliteError
 
@@ -20,16 +18,11 @@ def _board(args) -> int:
 
     if args.flash and not args.bootloader:
         raise TheodoliteError("--flash keeps the bootloader mode's flash: add --bootloader")
-    with contextlib.ExitStack() as stack:
-        flash = None
-        if args.bootloader and args.flash:
-            flash = Path(args.flash)
-        elif args.bootloader:
-            flash = Path(stack.enter_context(tempfile.TemporaryDirectory())) / "flash.bin"
-        board = stack.enter_context(
-            VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom, flash=flash)
-        )
-        return _serve(board, args, flash)
+    # True: the flash file lives, and goes, with the board's own temporary folder (removed
+    # at the next board's start even when this process is killed).
+    flash = Path(args.flash) if args.flash else (True if args.bootloader else None)
+    with VirtualBoard(robot_seed=args.robot_seed, eeprom=args.eeprom, flash=flash) as board:
+        return _serve(board, args, board.flash)
 
 
 def _serve(board, args, flash) -> int:
@@ -157,7 +150,7 @@ def _register_rig(subparsers) -> None:
         default=DEFAULT_CLOCKS_PER_COUNT,
         help="CCPU clocks per encoder count in the simulation (time scale)",
     )
-    p.add_argument("--seed", type=int, default=1, help="scene seed (motor phases, noise)")
+    p.add_argument("--seed", type=seed, default=1, help="scene seed (motor phases, noise)")
     p.add_argument(
         "--path",
         help="CSV t_s,x_mm,y_mm,z_mm[,yaw_deg,pitch_deg,roll_deg]: the receiver moves along it "
@@ -192,7 +185,7 @@ def register(subparsers) -> None:
         help="with --bootloader: file holding the 256 KiB flash across runs (created holding "
         "only the bootloader; default: a temporary file)",
     )
-    p.add_argument("--robot-seed", type=int, default=0, help="the simulated robot (%(default)s)")
+    p.add_argument("--robot-seed", type=seed, default=0, help="the simulated robot (%(default)s)")
     p.add_argument("--bearing", type=float, help="start with a neighbour at this bearing, deg")
     p.add_argument("--distance", type=float, default=10.0, help="neighbour distance, cm")
     p.add_argument("--ambient", type=float, default=0.0, help="ambient IR offset, mV")

@@ -29,6 +29,7 @@ BOOT_TIMEOUT_S = 10.0  # until the harness prints its port line
 BOOTLOADER_HEX = Path(
     "/usr/share/arduino/hardware/arduino/avr/bootloaders/stk500v2/stk500boot_v2_mega2560.hex"
 )
+MCU_HZ = 16_000_000  # the harness's ATmega2560 clock
 BOOTLOADER_WAIT_S = 0.83  # from reset until the bootloader starts the application
 CONTROL_TIMEOUT_S = 5.0  # one control command and its reply
 VREF_MV = 5000.0  # the harness's AVcc; simavr converts with floor(mv * 1023 / VREF)
@@ -80,9 +81,10 @@ class VirtualBoard:
     keeps it in a temporary file for the board's lifetime (it still survives reset()).
     elf, harness: default to the checkout's build outputs (theodolite.dev.checkout).
     flash: bootloader mode, as a new Arduino Mega: this file holds the 256 KiB flash across
-    runs (created holding only the bootloader), every reset starts the bootloader, and what
-    avrdude writes through the pty (`make -C firmware-avr flash PORT=... SIM_CONTROL=...`) is
-    what runs; the ELF is not loaded.
+    runs (created holding only the bootloader; True: a file in the board's temporary folder),
+    every reset starts the bootloader, and what avrdude writes through the pty
+    (`make -C firmware-avr flash PORT=... SIM_CONTROL=...`) is what runs; the ELF is not
+    loaded.
     """
 
     def __init__(
@@ -93,10 +95,10 @@ class VirtualBoard:
         robot_seed: int = 0,
         eeprom: Path | str | None = None,
         heterogeneity: float = 1.0,
-        flash: Path | str | None = None,
+        flash: Path | str | bool | None = None,
     ):
-        self.flash = Path(flash) if flash is not None else None
-        if self.flash is not None and not BOOTLOADER_HEX.exists():
+        bootloader = flash is not None and flash is not False
+        if bootloader and not BOOTLOADER_HEX.exists():
             raise SimulatorError(
                 f"the Mega 2560 bootloader {BOOTLOADER_HEX} is missing: apt install "
                 "arduino-core-avr (make deps installs it)"
@@ -105,7 +107,7 @@ class VirtualBoard:
             tree = checkout.find("the virtual Mona board")
             elf = tree.firmware_elf if elf is None else elf
             harness = tree.virtual_board if harness is None else harness
-        needed = [(harness, "simavr harness")] + ([] if self.flash else [(elf, "firmware ELF")])
+        needed = [(harness, "simavr harness")] + ([] if bootloader else [(elf, "firmware ELF")])
         for path, what in needed:
             if not Path(path).exists():
                 raise SimulatorError(f"{what} {path} is missing: run make -C firmware-avr all sim")
@@ -117,6 +119,9 @@ class VirtualBoard:
         remove_orphaned_folders()
         self._tmp = tempfile.TemporaryDirectory(prefix=TEMP_PREFIX)
         (Path(self._tmp.name) / OWNER_FILE).write_text(str(os.getpid()))
+        self.flash: Path | None = None
+        if bootloader:
+            self.flash = Path(self._tmp.name) / "flash.bin" if flash is True else Path(flash)
         self.eeprom = Path(eeprom) if eeprom is not None else Path(self._tmp.name) / "eeprom.bin"
         self.control_path = Path(self._tmp.name) / "control.sock"
         self._proc: subprocess.Popen | None = None
@@ -306,6 +311,16 @@ class VirtualBoard:
 
     def cycles(self) -> int:
         return int(self.command("cycles"))
+
+    def sleep_simulated(self, seconds: float, timeout: float = 120.0) -> None:
+        """Wait until the MCU has run `seconds` of simulated time: on a loaded machine simavr
+        runs slower than the wall clock, and a wall-clock sleep ends too early."""
+        target = self.cycles() + seconds * MCU_HZ
+        deadline = time.monotonic() + timeout
+        while self.cycles() < target:
+            if time.monotonic() > deadline:
+                raise SimulatorError(f"the board ran under {seconds} s of AVR time in {timeout} s")
+            time.sleep(0.02)
 
     def stats(self) -> dict[str, int]:
         """conversions, sets, resets (asked for), eeprom_writes, cycles, boots (every start
