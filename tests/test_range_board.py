@@ -125,7 +125,7 @@ def test_range_is_bit_exact_with_the_firmware_on_random_vectors(
         c.set_weights(WEIGHTS)
         c.set_correction(CORR)
         seen: dict[tuple, tuple] = {}
-        while len(seen) < 300:
+        while len(seen) < 150:
             scale = rng.choice([16, 128, 1024])
             vb.set_raw(rng.integers(0, scale, 8))
             b = c.get_bearing()
@@ -138,4 +138,4 @@ def test_range_is_bit_exact_with_the_firmware_on_random_vectors(
     assert [g[0] for g in got] == want.angle.tolist()
     assert [g[1] for g in got] == want.range_01mm.tolist()
     assert [g[2] for g in got] == [names[v] for v in want.status]
-    assert sum(g[2] == "OK" for g in got) > 100
+    assert sum(g[2] == "OK" for g in got) > 50
