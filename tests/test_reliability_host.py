@@ -50,6 +50,9 @@ FOUND = [  # (command, argument, kind): each gave a traceback, a clobbered input
     ("bearing", "info", "port", "port stream"),  # waited for ever while BEARINGs came
     ("laser", "track", "log", "same as --setup"),
     ("sim", "demo", "heterogeneity", "value inf"),
+    ("examples", "list", "copy", "a regular file"),
+    ("examples", "list", "copy", "under /proc"),
+    ("bearing", "watch", "port", "port bad-counts"),  # a silent stream was exit 2
 ]
 
 

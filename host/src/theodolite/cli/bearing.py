@@ -32,7 +32,7 @@ from theodolite.bearing.layout import fmt_deg, relayout
 from theodolite.bearing.report import mean_error_table, range_table, rms_cell_table
 from theodolite.bearing.weights import FRONT_SENSORS, load_weights, save_weights
 from theodolite.cli import add_command, seed
-from theodolite.errors import TheodoliteError
+from theodolite.errors import DeviceFailure, TheodoliteError
 from theodolite.fileio import check_output_dir, check_output_path
 from theodolite.transport import DEFAULT_BAUD, NoReply, hexdump_trace
 
@@ -512,7 +512,7 @@ def _watch(args) -> int:
                 if args.count and shown >= args.count:
                     break
         except NoReply as exc:
-            raise TheodoliteError(f"the stream stopped: {exc}") from None
+            raise DeviceFailure(f"the stream stopped: {exc}") from None
         finally:
             client.stop_stream()
     return 0

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 from theodolite import examples
 from theodolite.cli import add_command
 from theodolite.errors import TheodoliteError
+from theodolite.fileio import atomic_write_bytes, check_output_dir
 
 
 def _examples(args) -> int:
@@ -17,13 +17,13 @@ def _examples(args) -> int:
             print(f"{path}  {examples.describe(path.name)}")
         return 0
     target = Path(args.copy)
-    target.mkdir(parents=True, exist_ok=True)
+    check_output_dir(target)
     for path in files:
         dest = target / path.name
         if dest.exists():
             raise TheodoliteError(f"{dest} exists: copy into an empty or new folder")
     for path in files:
-        shutil.copyfile(path, target / path.name)
+        atomic_write_bytes(target / path.name, path.read_bytes())
         print(f"copied {target / path.name}")
     return 0
 

@@ -308,8 +308,10 @@ def bad_values(cmd: Command) -> Iterator[Bad]:
         if r in INPUT_ROLES:
             kinds = ["missing", "empty", "directory", "binary", "truncated"]
             kinds += [f"malformed: {label}" for label, _ in MALFORMED.get(r, [])]
-            for k in kinds:  # a session log cut short is what an interrupted session leaves
-                yield Bad(cmd.key, d, k, EXIT_INPUT, must_refuse=(r, k) != ("log", "truncated"))
+            for k in kinds:  # the accepted ones: a session log cut short (what an interrupted
+                # session leaves) and a missing EEPROM file (sim board creates it)
+                fine = (r, k) in (("log", "truncated"), ("eeprom", "missing"))
+                yield Bad(cmd.key, d, k, EXIT_INPUT, must_refuse=not fine)
         elif r in ("output", "outdir"):
             for k in (
                 "under /proc",
