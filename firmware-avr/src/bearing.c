@@ -174,11 +174,11 @@ static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
     int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + (int16_t)(mul_s16_u8((int16_t)(p + q), 181) >> 8));
     int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + (int16_t)(mul_s16_u8((int16_t)(p - q), 181) >> 8));
     int16_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y; /* |x|, |y| < 2^14 */
-    int32_t ax106 = mul_s16_u8(ax, 106), ay106 = mul_s16_u8(ay, 106);
-    if (((int32_t)ay << 8) < ax106) {
+    /* |y| 256 < |x| 106 as |y| < ceil(|x| 106 / 256): 16-bit compares, one product at a time */
+    if (ay < (int16_t)((mul_s16_u8(ax, 106) + 255) >> 8)) {
         return x < 0 ? 4 : 0;
     }
-    if (((int32_t)ax << 8) < ay106) {
+    if (ax < (int16_t)((mul_s16_u8(ay, 106) + 255) >> 8)) {
         return y < 0 ? 6 : 2;
     }
     if (y >= 0) {
