@@ -139,13 +139,13 @@ CALIBRATION = [
         "ga_s",
         "paper GA protocol (100 x 50 x 100, M = 400), theodolite",
         "s",
-        ("<=", 2.0),
+        ("<=", 1.0),
         lambda f: (
             f"DEAP, same operators, same run: {f['deap_s']:g} s"
             + (" (scaled to 100 repetitions)" if f.get("deap_scaled") else "")
         ),
     ),
-    Figure("speedup", "GA speed-up over DEAP", "x", (">=", 20), "DEAP 1.4, same run"),
+    Figure("speedup", "GA speed-up over DEAP", "x", (">=", 30), "DEAP 1.4, same run"),
     Figure(
         "lsq_ms",
         "lsq, eta mode, same data",
