@@ -25,6 +25,7 @@ QUICK = [
     "frame_queue:prove",
     "frame_queue:prove_order",
     "laser_sequencer:prove",
+    "slip_rx:prove",
 ]
 
 

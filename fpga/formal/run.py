@@ -131,6 +131,9 @@ def _verdict(log: str) -> str:
     if failed:
         trace = re.findall(r"(?:counterexample|cover) trace: (\S+)", log)
         return "; ".join(dict.fromkeys(failed)) + (f" (trace {trace[0]})" if trace else "")
+    errors = re.findall(r"(ERROR:.*)", log)
+    if errors:
+        return errors[0]
     done = re.findall(r"summary: (successful proof.*|engine_\d+ .* returned \w+.*)", log)
     status = re.findall(r"DONE \((\w+), rc=\d+\)", log)
     return done[-1] if done else (status[-1] if status else "no verdict; see the log")

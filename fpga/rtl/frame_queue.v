@@ -254,7 +254,7 @@ module frame_queue #(
         if (!f_committed) assert (f_frame - f_read >= f_written - f_read);
         if (f_committed && !f_read_done) assert (f_frame - f_read < f_written - f_read);
     end
-    always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd2 && f_idx == 8'd2);
+    always @(*) cover (f_past_valid && f_out && out_last && f_read == 8'd1 && f_idx == 8'd2);
 `endif
 `endif
 

@@ -85,6 +85,50 @@ module slip_rx (
 
     always @(posedge clk) state_reg <= state_next;
 
+`ifdef FORMAL
+    // Against a reference decoder of the same bytes: each output comes two clocks after its
+    // byte and says what the byte was. A frame_end is only an END outside an escape; ESC then
+    // ESC_END / ESC_ESC is the data byte END / ESC; ESC then anything else is bad_escape
+    // (aborted when it is END); any other byte outside an escape is itself, as data. Any
+    // bytes, any reset; bytes at least three clocks apart, held in rx_data until the next (as
+    // uart_rx gives them: a byte is ten bit times), so the state has settled for each byte.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+    reg [1:0] f_valid_q = 2'd0;   // rx_valid one and two clocks ago
+    always @(posedge clk) f_valid_q <= {f_valid_q[0], rx_valid};
+    always @(*) if (rx_valid) assume (f_valid_q == 2'd0);
+    always @(posedge clk) if (f_past_valid && !rx_valid) assume (rx_data == $past(rx_data));
+
+    reg       f_esc = 1'b0;       // the reference: the byte before was an ESC outside an escape
+    reg       f_esc_q = 1'b0;     // f_esc before the byte now coming out
+    reg [7:0] f_byte_q1 = 8'd0, f_byte_q2 = 8'd0;
+    reg       f_rst_q = 1'b1;
+    always @(posedge clk) begin
+        f_byte_q1 <= rx_data;
+        f_byte_q2 <= f_byte_q1;
+        f_rst_q <= rst;
+        f_esc_q <= f_esc;
+        if (rst) f_esc <= 1'b0;
+        else if (f_valid_q[0]) f_esc <= !f_esc && (f_byte_q1 == SLIP_ESC);
+    end
+    wire [7:0] f_b = f_byte_q2;
+    wire       f_event = f_valid_q[1] && !f_rst_q;
+    wire       f_good_escape = f_b == SLIP_ESC_END || f_b == SLIP_ESC_ESC;
+    always @(*) if (f_past_valid) begin
+        assert (frame_end == (f_event && !f_esc_q && f_b == SLIP_END));
+        assert (aborted == (f_event && f_esc_q && f_b == SLIP_END));
+        assert (bad_escape == (f_event && f_esc_q && !f_good_escape && f_b != SLIP_END));
+        assert (data_valid == (f_event && (f_esc_q ? f_good_escape
+                                                   : (f_b != SLIP_END && f_b != SLIP_ESC))));
+        if (data_valid)
+            assert (data == (!f_esc_q ? f_b : (f_b == SLIP_ESC_END) ? SLIP_END : SLIP_ESC));
+        // the state is the reference's (its shadow) once no byte is on its way
+        if (f_valid_q == 2'd0) assert ((state_reg == S_ESCAPE) == f_esc);
+    end
+    always @(*) cover (f_past_valid && data_valid && data == SLIP_END);
+`endif
+
 endmodule
 
 `default_nettype wire
