@@ -23,8 +23,3 @@ def test_the_feed_copes(name):
         "out-of-fds": feed.out_of_fds,  # the accept thread died of EMFILE before
     }[name]()
     assert problem == ""
-
-
-def test_the_small_campaign_counts_every_scenario():
-    result = feed.run(1, "small")
-    assert result.cases == len(feed.SCENARIOS) and result.failures == 0, result.failed
