@@ -26,6 +26,7 @@ QUICK = [
     "frame_queue:prove_order",
     "laser_sequencer:prove",
     "slip_rx:prove",
+    "status_regs:prove",
 ]
 
 

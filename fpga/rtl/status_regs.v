@@ -109,6 +109,41 @@ module status_regs #(
         end
     end
 
+`ifdef FORMAL
+    // The shadows: on every tick, timer_end_reg is timer_reg at its last microsecond, and
+    // stalled_seen_reg is the stall state a clock ago; the timer never passes its period, so
+    // a STATUS falls due every STATUS_PERIOD_US ticks exactly. Ticks are at least two clocks
+    // apart and none comes the clock after a reset (us_tick restarts with the same reset).
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+    reg f_tick_q = 1'b0;
+    reg f_rst_q = 1'b1;
+    always @(posedge clk) begin
+        f_tick_q <= tick_us;
+        f_rst_q <= rst;
+    end
+    always @(*) if (tick_us) assume (!f_tick_q && !f_rst_q);
+
+    reg [LASERS-1:0] f_stalled_q = {LASERS{1'b0}};
+    always @(posedge clk) f_stalled_q <= stalled;
+    localparam [STATUS_W-1:0] F_LAST = STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1;
+    // ticks since the last period's end, counted here
+    reg [STATUS_W-1:0] f_ticks = {STATUS_W{1'b0}};
+    always @(posedge clk) begin
+        if (rst) f_ticks <= {STATUS_W{1'b0}};
+        else if (tick_us) f_ticks <= (f_ticks == F_LAST) ? {STATUS_W{1'b0}} : f_ticks + 1'b1;
+    end
+    always @(*) if (f_past_valid) begin
+        assert (timer_reg == f_ticks);
+        assert (timer_reg <= F_LAST);
+        if (tick_us) assert (timer_end_reg == (timer_reg == F_LAST));
+        if (tick_us) assert (period_end == (f_ticks == F_LAST));
+        if (!f_rst_q) assert (stalled_seen_reg == f_stalled_q);
+    end
+    always @(*) cover (f_past_valid && period_end);
+`endif
+
 endmodule
 
 `default_nettype wire
