@@ -1,0 +1,253 @@
+"""Campaign 4's scenarios (issue 13): each a fault of the physics bench (fault_events) and what
+the CCPU must do about it, checked on the frames the host decoded (fault_bench).
+
+Time base: a revolution of 1024 counts (256 lines) at 24 clocks a count, SET_CONFIG's motor
+timeout at 1.5 revolutions (the design's default, 2.5, could not raise STALL within two
+revolutions), STATUS once a revolution. A fault is on for [ON, OFF) revolutions; its bits must
+show within RAISE_REVS of ON and be gone within CLEAR_REVS of OFF; captures must keep coming
+(no gap over HANG_REVS); a glitch below the filter width must leave the CCPU's bytes exactly
+those of the run without it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from theodolite.laser.frames import CommandEncoder
+from theodolite_hdl import fault_events as fe
+from theodolite_hdl.fault_run import run
+
+LINES = 256
+CLOCKS_PER_COUNT = 24
+BAUD = 12_000_000
+FILTER = 4  # SET_CONFIG.glitch_width: a level must hold this many clocks
+ON, OFF, END = 2.5, 5.5, 9.0
+RAISE_REVS = CLEAR_REVS = 2.0
+REACQUIRE_REVS = 3.0
+HANG_REVS = 2.0
+MOTORS = "ACD"
+REV_US = LINES * 4 * CLOCKS_PER_COUNT / 48e6 * 1e6
+TIMEOUT_US = int(1.5 * REV_US)
+
+
+def bench(mode: str = "acquisition", revs: float = END) -> dict:
+    return dict(
+        scene={"lines": LINES},
+        mode=mode,
+        fixes=1,
+        clocks_per_count=CLOCKS_PER_COUNT,
+        baud=BAUD,
+        max_revs=revs,
+        commands=[CommandEncoder().set_config(7, FILTER, TIMEOUT_US).hex()],
+    )
+
+
+@dataclass
+class Scenario:
+    name: str
+    faults: list
+    check: str  # which check below
+    mode: str = "acquisition"
+    args: dict = field(default_factory=dict)
+
+
+def scenarios() -> list[Scenario]:
+    out = []
+    inputs = [(f"enc_a_{MOTORS[m]}", fe.enc_a(m)) for m in range(3)]
+    inputs += [(f"enc_b_{MOTORS[m]}", fe.enc_b(m)) for m in range(3)]
+    inputs += [(f"beam_{MOTORS[m]}", fe.beam(m)) for m in range(3)]
+    inputs += [(f"photo_{p}", fe.photo_line(p)) for p in range(4)]
+    for name, sig in inputs:
+        for below, width in ((True, FILTER - 1), (False, FILTER + 1)):
+            g = {
+                "kind": "glitch",
+                "signal": sig,
+                "width_clocks": width,
+                "on_rev": ON,
+                "off_rev": OFF,
+            }
+            kind = "below" if below else "above"
+            out.append(
+                Scenario(f"glitch-{kind}-{name}", [g], f"glitch_{kind}", args={"signal": sig})
+            )
+    w = {"on_rev": ON, "off_rev": OFF}
+    for m in range(3):
+        bit = f"ILLEGAL_{MOTORS[m]}"
+        out.append(
+            Scenario(
+                f"illegal-{MOTORS[m]}",
+                [{"kind": "illegal", "motor": m, **w}],
+                "status_bit",
+                args={"bit": bit},
+            )
+        )
+    out.append(
+        Scenario(
+            "stall-restart-C",
+            [{"kind": "stall", "motor": 1, **w}],
+            "status_bit",
+            args={"bit": "STALL_C"},
+        )
+    )
+    out.append(
+        Scenario(
+            "no-beam-break-D",
+            [{"kind": "no_beam_break", "motor": 2, **w}],
+            "status_bit",
+            args={"bit": "STALL_D"},
+        )
+    )
+    out.append(
+        Scenario(
+            "photo-stuck-high-2",
+            [{"kind": "stuck_high", "photo": 2, **w}],
+            "photo_dark",
+            args={"photo": 2},
+        )
+    )
+    out.append(
+        Scenario(
+            "photo-stuck-low-3",
+            [{"kind": "stuck_low", "photo": 3, **w}],
+            "photo_dark",
+            args={"photo": 3},
+        )
+    )
+    refl = [{"kind": "reflection", "laser": laser, "photo": 2, **w} for laser in range(3)]
+    out.append(Scenario("reflection-photo-2", refl, "reflection"))
+    for name, off in (("out-of-view-1rev", ON + 1.0), ("out-of-view-4rev", ON + 4.0)):
+        f = {"kind": "out_of_view", "on_rev": ON, "off_rev": off}
+        out.append(Scenario(name, [f], "reacquire", mode="tracking", args={"off": off}))
+    return out
+
+
+SMALL = (
+    "glitch-below-photo_0",
+    "glitch-above-photo_1",
+    "illegal-A",
+    "stall-restart-C",
+    "out-of-view-1rev",
+)
+
+
+@dataclass
+class Verdict:
+    name: str
+    ok: bool
+    raise_revs: float | None
+    clear_revs: float | None
+    detail: str
+
+
+def _statuses(r):
+    return [f for f in r["frames"] if f["type"] == "STATUS"]
+
+
+def _captures(r):
+    return [f for f in r["frames"] if f["type"] == "CAPTURE"]
+
+
+def _hang(r, end: float) -> str | None:
+    revs = [0.0] + [c["rev"] for c in _captures(r)] + [end]
+    gap = max(b - a for a, b in zip(revs, revs[1:], strict=False))
+    return f"captures stopped for {gap:.2f} revolutions" if gap > HANG_REVS else None
+
+
+def evaluate(sc: Scenario, r: dict, clean: dict, end: float = END) -> Verdict:
+    problems = []
+    hang = _hang(r, end)
+    if hang:
+        problems.append(hang)
+    off = sc.args.get("off", OFF)
+    raised = cleared = None
+    if sc.check == "glitch_below":
+        if r["stream"] != clean["stream"]:
+            problems.append("a glitch below the filter width changed the CCPU's bytes")
+    elif sc.check == "glitch_above":
+        sig = sc.args["signal"]
+        faults = {b for s in _statuses(r) for b in s["faults"]}
+        if faults:
+            problems.append(f"status bits {sorted(faults)} for a legal glitch")
+        if sig >= fe.photo_line(0):
+            p = sig - fe.photo_line(0)
+            extra = [c for c in _captures(r) if ON <= c["rev"] and c["pulses"][p] > 1]
+            if not extra:
+                problems.append("no capture counted the glitch as a pulse: the filter ate it")
+            raised = extra[0]["rev"] - ON if extra else None
+        elif sig >= fe.beam(0):
+            m = sig - fe.beam(0)
+            mine = {s["rev_counts"][m] for s in _statuses(r)} - {
+                s["rev_counts"][m] for s in _statuses(clean)
+            }
+            if not mine:
+                problems.append("no short revolution latched: the filter ate the glitch")
+        elif r["probed"] and r["direction_changes"] == 0:
+            problems.append("the decoders never changed direction: the filter ate the glitch")
+    elif sc.check == "status_bit":
+        bit = sc.args["bit"]
+        seen = [s["rev"] for s in _statuses(r) if bit in s["faults"]]
+        during = [t for t in seen if ON <= t]
+        raised = during[0] - ON if during else None
+        after = [s["rev"] for s in _statuses(r) if s["rev"] >= off and bit not in s["faults"]]
+        cleared = after[0] - off if after else None
+        late = [t for t in seen if t >= off + CLEAR_REVS]
+        if raised is None or raised > RAISE_REVS:
+            problems.append(f"{bit} not raised within {RAISE_REVS:g} revolutions")
+        if cleared is None or cleared > CLEAR_REVS or late:
+            problems.append(f"{bit} not cleared within {CLEAR_REVS:g} revolutions")
+        early = [t for t in seen if t < ON]
+        if early:
+            problems.append(f"{bit} before the fault")
+    elif sc.check in ("photo_dark", "reflection"):
+        p = sc.args.get("photo", 2)
+        lit = {c["laser"] for c in _captures(clean) if c["pulses"][p] > 0}
+
+        def shows(c):
+            return c["pulses"][p] == 0 if sc.check == "photo_dark" else "REFLECTION" in c["flags"]
+
+        caps = [c for c in _captures(r) if c["laser"] in lit]
+        on_caps = [c["rev"] - ON for c in caps if c["rev"] >= ON and shows(c)]
+        raised = on_caps[0] if on_caps else None
+        after = [c["rev"] - off for c in caps if c["rev"] >= off and not shows(c)]
+        cleared = after[0] if after else None
+        wrong_during = [c for c in caps if ON + RAISE_REVS <= c["rev"] < off and not shows(c)]
+        wrong_after = [c for c in caps if c["rev"] >= off + CLEAR_REVS and shows(c)]
+        if raised is None or raised > RAISE_REVS or wrong_during:
+            problems.append(f"photodiode {p} not reported within {RAISE_REVS:g} revolutions")
+        if cleared is None or cleared > CLEAR_REVS or wrong_after:
+            problems.append(f"photodiode {p} not back within {CLEAR_REVS:g} revolutions")
+    elif sc.check == "reacquire":
+        fixes = r["fixes"]
+        during = [f for f in fixes if ON + 0.5 <= f[0] < off]
+        if during:
+            problems.append(f"{len(during)} fixes while the receiver was out of view")
+        nohit = [c["rev"] - ON for c in _captures(r) if c["rev"] >= ON and not c["hit"]]
+        raised = nohit[0] if nohit else None
+        if raised is None or raised > RAISE_REVS:
+            problems.append("no NO_HIT capture within two revolutions")
+        back = [f[0] - off for f in fixes if f[0] >= off and f[2]]
+        cleared = back[0] if back else None
+        if cleared is None or cleared > REACQUIRE_REVS:
+            problems.append(f"tracking not re-acquired within {REACQUIRE_REVS:g} revolutions")
+    detail = "; ".join(problems) or "as documented"
+    return Verdict(sc.name, not problems, raised, cleared, detail)
+
+
+def run_scenarios(
+    chosen: list[Scenario], simulator: str = "verilator", seed: int = 1, progress=None
+):
+    """Run the clean references and the scenarios; yields (Scenario, Verdict)."""
+    from theodolite_hdl.ccpu_bench import BenchConfig
+    from theodolite_hdl.fault_run import build
+
+    build(BenchConfig(**bench()), simulator)
+    clean = {}
+    for sc in chosen:
+        if sc.mode not in clean:
+            clean[sc.mode] = run({"bench": bench(sc.mode)}, seed, simulator, prebuilt=True)
+        # the direction probe reads a net inside ccpu_top: Icarus only (Verilator's is not public)
+        probe = simulator == "icarus" and sc.check == "glitch_above"
+        cfg = {"bench": bench(sc.mode), "faults": sc.faults, "probe_direction": probe}
+        r = run(cfg, seed, simulator, prebuilt=True)
+        r["probed"] = probe
+        yield sc, evaluate(sc, r, clean[sc.mode])
