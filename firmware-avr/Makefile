@@ -42,7 +42,7 @@ SIMAVR_LIBS := -lsimavrparts -lsimavr -lelf -lutil -lpthread
 AVR_OBJS := $(FW_SRCS:src/%.c=$(BUILD)/avr/%.o)
 HOST_TESTS := $(patsubst test/%.c,$(BUILD)/host/%,$(wildcard test/*.c))
 
-.PHONY: all firmware host-tests host-lib sim bench flash flash-eeprom size clean help
+.PHONY: all firmware host-tests host-lib sim bench avr-vectors flash flash-eeprom size clean help
 
 all: firmware ## build build/mona.elf, .hex, .eep, .map and print the size report
 
@@ -96,6 +96,25 @@ $(BENCH_ELF): bench/kernel_cycles.c $(KERNEL_SRCS) src/bearing.h src/mona_protoc
 $(BUILD)/bench_runner: sim/bench_runner.c
 	@mkdir -p $(@D)
 	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS)
+
+# The kernel's vector check built for the AVR (its host twin is a host test program).
+VECTORS_ELF := $(BUILD)/avr-test/kernel_vectors.elf
+
+$(VECTORS_ELF): test/kernel_vectors.c $(KERNEL_SRCS) src/bearing.h src/mona_protocol.h
+	@mkdir -p $(@D)
+	$(AVR_CC) $(AVR_CFLAGS) test/kernel_vectors.c $(KERNEL_SRCS) -Wl,--gc-sections -o $@
+
+$(BUILD)/uart_runner: bench/uart_runner.c
+	@mkdir -p $(@D)
+	$(HOST_CC) -std=gnu11 -O2 -Wall -Wextra -Werror $(SIMAVR_CFLAGS) $< -o $@ $(SIMAVR_LIBS)
+
+avr-vectors: $(VECTORS_ELF) $(BUILD)/uart_runner $(BUILD)/host/kernel_vectors ## kernel vectors: AVR (simavr) against host C
+	@$(BUILD)/uart_runner $(VECTORS_ELF) > $(BUILD)/avr-test/kernel_vectors.avr.txt
+	@$(BUILD)/host/kernel_vectors > $(BUILD)/avr-test/kernel_vectors.host.txt
+	@cmp -s $(BUILD)/avr-test/kernel_vectors.avr.txt $(BUILD)/avr-test/kernel_vectors.host.txt \
+		&& echo "avr-vectors: $$(grep -c . $(BUILD)/avr-test/kernel_vectors.avr.txt) lines, AVR = host" \
+		|| { diff $(BUILD)/avr-test/kernel_vectors.avr.txt $(BUILD)/avr-test/kernel_vectors.host.txt | head -20; \
+		echo "error: the AVR kernel differs from the host C (above: < AVR, > host)" >&2; exit 1; }
 
 bench: firmware sim host-lib $(BENCH_ELF) $(BUILD)/bench_runner ## cycles, accuracy, size, sampling rate (simavr)
 	@BUILD=$(BUILD) bench/bench.sh

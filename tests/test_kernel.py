@@ -288,3 +288,60 @@ def test_log2_matches_the_c_over_its_whole_input_range(ckernel):
 
     v = np.arange(1, 1 << 16)
     np.testing.assert_array_equal(correction.log2_q8(v), [ckernel.c_log2_q8(int(x)) for x in v])
+
+
+def _avr_vector_lines() -> list[list[str]]:
+    """make -C firmware-avr avr-vectors: test/kernel_vectors.c in simavr and on the host; the
+    target fails unless the two outputs are equal byte for byte. Returns the AVR's lines."""
+    make("firmware-avr", "avr-vectors")
+    text = (REPO / "firmware-avr/build/avr-test/kernel_vectors.avr.txt").read_text()
+    lines = [line.split() for line in text.splitlines()]
+    assert lines[-1] == ["E"], "the AVR program did not finish its output"
+    return lines[:-1]
+
+
+@pytest.mark.avr
+def test_avr_build_of_the_kernel_is_the_host_c_and_the_numpy_twin():
+    """The kernel compiled for the AVR (inline-asm multiplies, 16-bit int) run in simavr: its
+    multiplies are the exact products, and its bearings, ranges and corrected angles are the
+    host C's byte for byte (the make target) and the numpy twin's, on every vector."""
+    from theodolite.bearing import correction
+
+    lines = _avr_vector_lines()
+    mul = [[int(v, 16) for v in line[1:5] + line[6:]] for line in lines if line[0] == "M"]
+    assert len(mul) >= 2000
+    for a, b, c, acc, p8, p16, pacc in mul:
+        a, acc = a - (a >> 15 << 16), acc - (acc >> 31 << 32)
+        assert (p8, p16, pacc) == (
+            (a * b) % 2**32,
+            (a * c) % 2**32,
+            (acc + a * c) % 2**32,
+        ), (a, b, c, acc)
+    checked = 0
+    sets = []
+    for line in lines:
+        if line[0] == "W":
+            codes = [int(v, 16) / kernel.WEIGHT_SCALE for v in line[2:]]
+            window = ("front", "rotating")[int(line[1])]
+            weights = Weights(tuple(codes[:SENSORS]), tuple(codes[SENSORS:]), window)
+        elif line[0] == "K":
+            v = [int(x, 16) for x in line[1:]]
+            signed8 = [x - 256 if x > 127 else x for x in v[10:]]
+            corr = correction.Correction(
+                tuple(v[1:10]), tuple(signed8[:9]), tuple(signed8[9:]), True, bool(v[0] & 2)
+            )
+            sets.append((weights, corr, []))
+        elif line[0] == "V":
+            sets[-1][2].append([int(x, 16) for x in line[1:10] + line[11:]])
+    for weights, corr, rows in sets:
+        r = np.array(rows)
+        s, sat = r[:, :8], r[:, 8]
+        angle, status, centre = kernel.bearing_batch_raw(s, weights)
+        twin = correction.range_batch(s, sat, weights, corr)
+        np.testing.assert_array_equal(r[:, 9], twin.angle.astype(np.uint16))
+        np.testing.assert_array_equal(r[:, 10], status)
+        np.testing.assert_array_equal(r[:, 11], centre)
+        np.testing.assert_array_equal(r[:, 13], twin.range_01mm)
+        np.testing.assert_array_equal(r[:, 14], twin.status)
+        checked += len(r)
+    assert checked >= 2000 and len({w.window for w, _, _ in sets}) == 2

@@ -128,7 +128,7 @@ static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, u
             "adc   %C0, r1\n\t"
             "adc   %D0, %3\n\t"
             "clr   __zero_reg__"
-            : "+r"(*acc)
+            : "+&r"(*acc)
             : "a"(a), "a"(b), "r"(zero));
 #else
     *acc += (int32_t)a * b;
@@ -163,6 +163,22 @@ static inline __attribute__((always_inline)) int32_t mul_s16_u8(int16_t a, uint8
 static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t b)
 {
     int32_t acc = 0;
+    mac(&acc, a, b);
+    return acc;
+}
+
+int32_t bearing_mul_s16_u8(int16_t a, uint8_t b)
+{
+    return mul_s16_u8(a, b);
+}
+
+int32_t bearing_mul_s16_u16(int16_t a, uint16_t b)
+{
+    return mul_su(a, b);
+}
+
+int32_t bearing_mac_s16_u16(int32_t acc, int16_t a, uint16_t b)
+{
     mac(&acc, a, b);
     return acc;
 }

@@ -105,4 +105,10 @@ void bearing_cordic(uint32_t angle_bam32, int32_t *cos_q30, int32_t *sin_q30);
 /* atan2(y, x) in bam16 for the kernel's integer sums; exposed for the host tests. */
 int16_t bearing_atan2(int32_t y, int32_t x);
 
+/* The kernel's multiplies (inline asm on the AVR, plain C on the host), exposed for the
+ * AVR-against-host vector check (test/kernel_vectors.c). */
+int32_t bearing_mul_s16_u8(int16_t a, uint8_t b);
+int32_t bearing_mul_s16_u16(int16_t a, uint16_t b);
+int32_t bearing_mac_s16_u16(int32_t acc, int16_t a, uint16_t b);
+
 #endif
