@@ -1,7 +1,7 @@
 """The live virtual rig: `laser track --port` against the CCPU Verilog under Verilator through
 a pty, in closed loop, and the rig's own parts (chunked scene, path file, lifecycle).
 
-One rig serves the module (a reduced 4096 counts per revolution keeps it quick); the 50-fix
+One rig serves the module (a reduced 2048 counts per revolution keeps it quick); the 50-fix
 target run is `theodolite bench rig` (the slow test at the end)."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import pytest
 
 from theodolite.laser.scene import Scene, SceneConfig
 
-RIG_LINES = 1024  # 4096 counts per revolution: about five times faster than full scale
+RIG_LINES = 512  # 2048 counts per revolution: about ten times faster than full scale
 POSITION = (1000.0, 100.0, -50.0)
 TRACK_TIMEOUT_S = 600
 GONE_WITHIN_S = 15.0
@@ -327,3 +327,19 @@ def test_the_follower_acquires_tracks_and_reacquires_only_after_two_empty_window
     assert sent(port) == ["SET_WINDOW"] and follower.tracking
     follower(empty)  # the second empty window of laser A in a row
     assert sent(port) == [f"SET_MODE {acq}"] and not follower.tracking
+
+
+@pytest.mark.hdl
+@pytest.mark.slow
+def test_the_receiver_follows_a_path_file(tmp_path):
+    from theodolite.dev.rig import RigRequest, VirtualRig, load_path
+
+    path = tmp_path / "path.csv"
+    path.write_text("t_s,x_mm,y_mm,z_mm\n0,1000,0,0\n3,1100,100,50\n")
+    with VirtualRig(RigRequest(lines=RIG_LINES, path=load_path(path))) as moving:
+        proc = track(moving, "--mode", "tracking", "--fixes", "10")
+        out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
+        where = moving.where()[0]
+    assert proc.returncode == 0, err
+    xs = [f["position_mm"][0] for f in fixes_of(out) if f["status"] == "ok"]
+    assert len(xs) >= 5 and xs[-1] - xs[0] > 10.0 and 1000.0 < where[0] <= 1100.0
