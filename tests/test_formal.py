@@ -27,6 +27,7 @@ QUICK = [
     "laser_sequencer:prove",
     "slip_rx:prove",
     "status_regs:prove",
+    "cmd_decoder:prove",
 ]
 
 

@@ -211,6 +211,87 @@ module cmd_decoder #(
         end
     end
 
+`ifdef FORMAL
+    // Acts only on a frame whose length and CRC are right: a reference here counts each
+    // frame's bytes and runs its own CRC over them; a command is applied (cmd_ok, or any
+    // configuration register changing) only in the clock after a frame closed with no bad
+    // stuffing, a CRC over payload || crc of zero, and exactly the byte count its type
+    // needs. slip_rx's strobes are assumed a few clocks apart (they are a UART byte apart,
+    // over 100 clocks): the decisions are registered from the buffer in two steps.
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) assume (rst == !f_past_valid);
+    wire f_strobe = in_data_valid || in_frame_end || in_bad_escape || in_aborted;
+    always @(*) begin
+        assume ((in_data_valid + in_frame_end + in_bad_escape + in_aborted) <= 1);
+        if (rst) assume (!f_strobe);
+    end
+    reg [1:0] f_gap = 2'd3;   // clocks since the last strobe, up to 3
+    always @(posedge clk) f_gap <= f_strobe ? 2'd0 : (f_gap == 2'd3) ? 2'd3 : f_gap + 2'd1;
+    always @(*) if (f_strobe) assume (f_gap == 2'd3);
+
+    reg [4:0]  f_n = 5'd0;          // data bytes in this frame (up to MAX_BYTES)
+    reg [15:0] f_crc = FRAME_CRC_INIT;
+    reg        f_bad = 1'b0;
+    reg [7:0]  f_first = 8'd0;      // the type byte
+    always @(posedge clk) begin
+        if (rst || applying || (receiving && in_aborted)) begin
+            f_n <= 5'd0;
+            f_crc <= FRAME_CRC_INIT;
+            f_bad <= 1'b0;
+        end else if (receiving) begin
+            if (in_bad_escape) f_bad <= 1'b1;
+            if (in_data_valid) begin
+                if (f_n == 5'd0) f_first <= in_data;
+                if (f_n == MAX_BYTES[4:0]) f_bad <= 1'b1;
+                else begin
+                    f_n <= f_n + 5'd1;
+                    f_crc <= crc_byte(f_crc, in_data);
+                end
+            end
+        end
+    end
+    function [4:0] f_len_of(input [7:0] t);
+        case (t)
+            CCPU_CMD_STATUS_TYPE: f_len_of = CCPU_CMD_STATUS_LEN[4:0] + 5'd4;
+            CCPU_CMD_SET_MODE_TYPE: f_len_of = CCPU_CMD_SET_MODE_LEN[4:0] + 5'd4;
+            CCPU_CMD_SET_WINDOW_TYPE: f_len_of = CCPU_CMD_SET_WINDOW_LEN[4:0] + 5'd4;
+            CCPU_CMD_SET_CONFIG_TYPE: f_len_of = CCPU_CMD_SET_CONFIG_LEN[4:0] + 5'd4;
+            default: f_len_of = 5'd31;  // no such command: no length is right
+        endcase
+    endfunction
+    // the frame that closed, judged when it closes
+    reg f_closed_good = 1'b0;
+    always @(posedge clk) if (frame_closed)
+        f_closed_good <= !f_bad && f_crc == 16'h0000 && f_n == f_len_of(f_first);
+
+    localparam integer F_CFG_W = 8 + LASERS + 8 + AGE_W + 2 * LASERS * W + 8;
+    wire [F_CFG_W-1:0] f_cfg = {mode, laser_mask, glitch_width, timeout_us, win_lo, win_hi,
+                                last_seq};
+    reg  [F_CFG_W-1:0] f_cfg_q = {F_CFG_W{1'b0}};
+    always @(posedge clk) f_cfg_q <= f_cfg;
+    wire f_changed = f_cfg != f_cfg_q;
+    // applying is the clock after DECIDE; the registers and cmd_ok change on the next edge
+    reg f_applied = 1'b0;
+    always @(posedge clk) f_applied <= applying;
+    reg f_rst_q = 1'b1;
+    always @(posedge clk) f_rst_q <= rst;
+    always @(*) if (f_past_valid && !f_rst_q) begin
+        if (cmd_ok || status_request || f_changed) assert (f_applied && f_closed_good);
+    end
+    // the reference against the registers it is independent of (what induction needs)
+    always @(*) if (f_past_valid) begin
+        assert (state_reg == RECEIVE || state_reg == DECIDE || state_reg == APPLY);
+        assert (crc_reg == f_crc);
+        assert (bad_reg == f_bad);
+        assert (n_reg == ({{MAX_BYTES{1'b0}}, 1'b1} << f_n));
+        assert (f_n <= MAX_BYTES[4:0]);
+        if (f_n != 5'd0) assert (buf_mem[0] == f_first);
+        if (!receiving) assert (f_gap != 2'd0 || !f_strobe);
+    end
+    always @(*) cover (f_past_valid && cmd_ok);
+`endif
+
 endmodule
 
 `default_nettype wire
