@@ -4,15 +4,24 @@ strobes: the unstuffed payload || crc, then the frame's END."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import cocotb
 import pytest
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
 from theodolite.protocol import messages
-from theodolite.protocol.ccpu_spec import PROTOCOL
+from theodolite.protocol.ccpu_spec import PROTOCOL as CCPU
 from theodolite.protocol.crc import crc16
+from theodolite.protocol.schema import load_protocol
 from theodolite_hdl.bench_util import reset
 from theodolite_hdl.hdl_runner import run_bench
+
+# the definition the RTL under test was generated from: a reordered copy in
+# tests/test_rtl_offsets.py, else protocol/ccpu.toml
+_DEFINITION = os.environ.get("CCPU_PROTOCOL_DIR")
+PROTOCOL = load_protocol(Path(_DEFINITION), "ccpu") if _DEFINITION else CCPU
 
 
 def framed(payload: bytes) -> bytes:

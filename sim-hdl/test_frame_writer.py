@@ -4,28 +4,38 @@ before a due STATUS, and with the queue full a CAPTURE is dropped whole and said
 
 from __future__ import annotations
 
+import os
 import random
+from pathlib import Path
 
 import cocotb
 import pytest
 from cocotb.triggers import ClockCycles, FallingEdge, RisingEdge
 
 from theodolite.protocol import messages
-from theodolite.protocol.ccpu_spec import PROTOCOL
+from theodolite.protocol.ccpu_spec import PROTOCOL as CCPU
+from theodolite.protocol.schema import load_protocol
 from theodolite_hdl.bench_util import reset
 from theodolite_hdl.hdl_runner import run_bench
 
+# the definition the RTL under test was generated from: a reordered copy in
+# tests/test_rtl_offsets.py, else protocol/ccpu.toml
+_DEFINITION = os.environ.get("CCPU_PROTOCOL_DIR")
+PROTOCOL = load_protocol(Path(_DEFINITION), "ccpu") if _DEFINITION else CCPU
+
 PHOTOS = 4
-# the chain's fields in frame order and their register widths in bits (tb_frame_writer)
-CHAIN_FIELDS = (
-    ("fall_count", 32),
-    ("width", 8),
-    ("rise_dt", 12),
-    ("rise_span", 12),
-    ("fall_dt", 12),
-    ("fall_span", 12),
-    ("pulses", 4),
-)
+# the chain's fields, their register widths in bits (tb_frame_writer), in frame order
+REGISTER_BITS = {
+    "fall_count": 32,
+    "width": 8,
+    "rise_dt": 12,
+    "rise_span": 12,
+    "fall_dt": 12,
+    "fall_span": 12,
+    "pulses": 4,
+}
+CAPTURE = next(m for m in PROTOCOL.messages if m.name == "CAPTURE").to_host
+CHAIN_FIELDS = [(f.name, REGISTER_BITS[f.name]) for f in CAPTURE.fields if f.name in REGISTER_BITS]
 CLK_HZ = 48_000_000
 
 

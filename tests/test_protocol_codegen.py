@@ -62,3 +62,22 @@ def test_bad_definition_is_rejected_with_its_location(tmp_path):
         schema.SchemaError, match=r"mona.toml:PING.to_host.schema_hash: unknown type"
     ):
         schema.load_protocol(tmp_path / "protocol", "mona")
+
+
+def test_the_verilog_header_gives_every_field_its_offset():
+    framing, _ = schema.load_framing(REPO / "protocol")
+    proto = schema.load_protocol(REPO / "protocol", "ccpu")
+    header = codegen.render_protocol_verilog(proto, framing)
+    for msg in proto.messages:
+        for direction, prefix in (("to_host", "CCPU_"), ("to_device", "CCPU_CMD_")):
+            layout = getattr(msg, direction)
+            offset = 0
+            for f in layout.fields if layout else ():
+                name = f"{prefix}{msg.name}_{f.name.upper()}"
+                size = schema.SCALAR_TYPES[f.base][2]
+                assert (
+                    f"localparam integer {name}_OFFSET = {offset}, {name}_SIZE = {size}, "
+                    f"{name}_COUNT = {f.count};"
+                ) in header
+                offset += f.size
+    assert "CCPU_CAPTURE_WIDTH_OFFSET = 26," in header  # 2 + 4 + 4 + 4 x 4: by hand once

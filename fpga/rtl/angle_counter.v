@@ -5,7 +5,7 @@
 // beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
 // ticks; a motor without a beam-break for timeout_us is reported as stalled.
-// The count is kept in sections of SEC (8) bits: a section steps when every section below it
+// The count is kept in sections of SEC (16) bits: a section steps when every section below it
 // carries (all ones counting up, all zeros counting down), kept in flags updated with each
 // section, so no carry chain is longer than SEC bits (a long chain is the slowest path of the
 // 48 MHz build).

@@ -217,13 +217,35 @@ module ccpu_top #(
     wire [PHOTOS-1:0]   pd_reflection;
 
     // The CAPTURE frame's photodiode fields are read out through one shift chain in frame order
-    // (field-major: fall_count of photodiodes 0..3, then width, ...), a nibble per shift:
-    // segment e = field * FRAME_PHOTOS + photodiode holds one field of one photodiode and takes
-    // the nibble of segment e + 1; the last takes zeros. Photodiodes the frame has no room for
-    // are not read; frame slots without one are zero segments.
-    localparam integer FRAME_PHOTOS = 4;  // the CAPTURE layout (protocol/ccpu.toml)
-    localparam integer FIELDS = 7;
+    // (field-major: all photodiodes' first field, then the next, in the order of
+    // protocol/ccpu.toml), a nibble per shift: segment e = rank * FRAME_PHOTOS + photodiode
+    // holds one field of one photodiode (rank: the field's place in the frame among the seven)
+    // and takes the nibble of segment e + 1; the last takes zeros. Photodiodes the frame has no
+    // room for are not read; frame slots without one are zero segments.
+    localparam integer FRAME_PHOTOS = CCPU_CAPTURE_FALL_COUNT_COUNT;
+    localparam integer FIELDS = 7;  // photo_capture's shift fields, k = 0..6
     localparam integer SEGS = FIELDS * FRAME_PHOTOS;
+    function automatic integer field_offset(input integer k);  // photo_capture's field order
+        begin
+            case (k)
+                0: field_offset = CCPU_CAPTURE_FALL_COUNT_OFFSET;
+                1: field_offset = CCPU_CAPTURE_WIDTH_OFFSET;
+                2: field_offset = CCPU_CAPTURE_RISE_DT_OFFSET;
+                3: field_offset = CCPU_CAPTURE_RISE_SPAN_OFFSET;
+                4: field_offset = CCPU_CAPTURE_FALL_DT_OFFSET;
+                5: field_offset = CCPU_CAPTURE_FALL_SPAN_OFFSET;
+                default: field_offset = CCPU_CAPTURE_PULSES_OFFSET;
+            endcase
+        end
+    endfunction
+    function automatic integer rank(input integer k);
+        integer j;
+        begin
+            rank = 0;
+            for (j = 0; j < FIELDS; j = j + 1)
+                if (field_offset(j) < field_offset(k)) rank = rank + 1;
+        end
+    endfunction
     wire [4*SEGS-1:0] seg_out;
     wire [4*SEGS-1:0] seg_in = {4'd0, seg_out[4*SEGS-1:4]};  // nibble into segment e: 4e +: 4
     // the read-out shift, each capture with its own registered copy (a hundred-odd flip-flops
@@ -263,8 +285,8 @@ module ccpu_top #(
             assign pd_reflection[g] = pd_pulses[3*g +: 3] > 3'd1;
             for (k = 0; k < FIELDS; k = k + 1) begin : field
                 if (g < FRAME_PHOTOS) begin : read
-                    assign shift_in[4*k +: 4] = seg_in[4*(k*FRAME_PHOTOS + g) +: 4];
-                    assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = shift_out[4*k +: 4];
+                    assign shift_in[4*k +: 4] = seg_in[4*(rank(k)*FRAME_PHOTOS + g) +: 4];
+                    assign seg_out[4*(rank(k)*FRAME_PHOTOS + g) +: 4] = shift_out[4*k +: 4];
                 end else begin : unread
                     assign shift_in[4*k +: 4] = 4'd0;
                 end
@@ -274,12 +296,12 @@ module ccpu_top #(
             for (k = 0; k < FIELDS; k = k + 1) begin : field
                 localparam integer FW = (k == 0) ? W : (k == 1) ? WIDTH_W : (k < 6) ? TIME_W : 4;
                 reg [FW-1:0] seg_reg = {FW{1'b0}};
-                wire [FW+3:0] shifted = {seg_in[4*(k*FRAME_PHOTOS + g) +: 4], seg_reg};
+                wire [FW+3:0] shifted = {seg_in[4*(rank(k)*FRAME_PHOTOS + g) +: 4], seg_reg};
                 always @(posedge clk) begin
                     if (rst_top) seg_reg <= {FW{1'b0}};
                     else if (shift) seg_reg <= shifted[FW+3:4];
                 end
-                assign seg_out[4*(k*FRAME_PHOTOS + g) +: 4] = seg_reg[3:0];
+                assign seg_out[4*(rank(k)*FRAME_PHOTOS + g) +: 4] = seg_reg[3:0];
             end
         end
     endgenerate

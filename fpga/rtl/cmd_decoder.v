@@ -39,8 +39,20 @@ module cmd_decoder #(
     /* verilator lint_on UNUSEDPARAM */
     `include "frame_crc.vh"
 
-    localparam integer MAX_BYTES = 16;  // longest command: 2 + 9 + 2 bytes
     localparam integer W = COUNTER_WIDTH;
+    localparam integer HDR = FRAME_HEADER_BYTES;  // type, seq: the body follows
+    localparam integer FRAMING = FRAME_HEADER_BYTES + FRAME_CRC_BYTES;
+    // the longest command, framed
+    function automatic integer longest(input integer unused);
+        begin
+            longest = CCPU_CMD_STATUS_LEN;
+            if (CCPU_CMD_SET_MODE_LEN > longest) longest = CCPU_CMD_SET_MODE_LEN;
+            if (CCPU_CMD_SET_WINDOW_LEN > longest) longest = CCPU_CMD_SET_WINDOW_LEN;
+            if (CCPU_CMD_SET_CONFIG_LEN > longest) longest = CCPU_CMD_SET_CONFIG_LEN;
+            longest = longest + FRAMING;
+        end
+    endfunction
+    localparam integer MAX_BYTES = longest(0);
 
     // ------------------------------------------------------------ state
     // One-hot: receiving bytes; an END closed a non-empty frame: classify it; classified: apply
@@ -102,17 +114,38 @@ module cmd_decoder #(
     assign last_seq = seq_reg;
 
     // ------------------------------------------------------------ the frame in the buffer
-    localparam [4:0] N_STATUS = CCPU_CMD_STATUS_LEN[4:0] + 5'd4;  // type, seq, body, crc
-    localparam [4:0] N_MODE = CCPU_CMD_SET_MODE_LEN[4:0] + 5'd4;
-    localparam [4:0] N_WINDOW = CCPU_CMD_SET_WINDOW_LEN[4:0] + 5'd4;
-    localparam [4:0] N_CONFIG = CCPU_CMD_SET_CONFIG_LEN[4:0] + 5'd4;
-    wire [7:0]  f_type = buf_mem[0];
-    wire [7:0]  f_seq = buf_mem[1];
-    wire [7:0]  b0 = buf_mem[2];
-    wire [7:0]  b1 = buf_mem[3];
-    wire [31:0] b1_4 = {buf_mem[6], buf_mem[5], buf_mem[4], buf_mem[3]};
-    wire [31:0] b2_5 = {buf_mem[7], buf_mem[6], buf_mem[5], buf_mem[4]};
-    wire [31:0] b5_8 = {buf_mem[10], buf_mem[9], buf_mem[8], buf_mem[7]};
+    localparam integer N_STATUS = CCPU_CMD_STATUS_LEN + FRAMING;
+    localparam integer N_MODE = CCPU_CMD_SET_MODE_LEN + FRAMING;
+    localparam integer N_WINDOW = CCPU_CMD_SET_WINDOW_LEN + FRAMING;
+    localparam integer N_CONFIG = CCPU_CMD_SET_CONFIG_LEN + FRAMING;
+    // the buffer as one vector, byte n at 8n (the CRC bytes are checked through crc_reg, and
+    // the mask byte holds LASERS bits)
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [8*MAX_BYTES-1:0] frame;
+    genvar i;
+    generate
+        for (i = 0; i < MAX_BYTES; i = i + 1) begin : frame_bytes
+            assign frame[8*i +: 8] = buf_mem[i];
+        end
+    endgenerate
+    // the fields, where protocol/ccpu.toml puts them (bit offsets in the frame)
+    localparam integer AT_MODE = 8 * (HDR + CCPU_CMD_SET_MODE_MODE_OFFSET);
+    localparam integer AT_LASER = 8 * (HDR + CCPU_CMD_SET_WINDOW_LASER_OFFSET);
+    localparam integer AT_LO = 8 * (HDR + CCPU_CMD_SET_WINDOW_LO_OFFSET);
+    localparam integer AT_HI = 8 * (HDR + CCPU_CMD_SET_WINDOW_HI_OFFSET);
+    localparam integer AT_MASK = 8 * (HDR + CCPU_CMD_SET_CONFIG_LASER_MASK_OFFSET);
+    localparam integer AT_GLITCH = 8 * (HDR + CCPU_CMD_SET_CONFIG_GLITCH_WIDTH_OFFSET);
+    localparam integer AT_TIMEOUT = 8 * (HDR + CCPU_CMD_SET_CONFIG_MOTOR_TIMEOUT_US_OFFSET);
+    wire [7:0]  f_type = frame[0 +: 8];
+    wire [7:0]  f_seq = frame[8 +: 8];
+    wire [7:0]  f_mode = frame[AT_MODE +: 8];
+    wire [7:0]  f_laser = frame[AT_LASER +: 8];
+    wire [31:0] f_lo = frame[AT_LO +: 32];
+    wire [31:0] f_hi = frame[AT_HI +: 32];
+    wire [7:0]  f_mask = frame[AT_MASK +: 8];
+    /* verilator lint_on UNUSEDSIGNAL */
+    wire [7:0]  f_glitch = frame[AT_GLITCH +: 8];
+    wire [31:0] f_timeout = frame[AT_TIMEOUT +: 32];
 
     // What the frame in the buffer would be, registered from the buffer, the count and the CRC
     // on every clock: they settle a clock after each byte, long before the frame's END arrives
@@ -133,9 +166,9 @@ module cmd_decoder #(
         type_mode_reg <= f_type == CCPU_CMD_SET_MODE_TYPE && n_reg[N_MODE];
         type_window_reg <= f_type == CCPU_CMD_SET_WINDOW_TYPE && n_reg[N_WINDOW];
         type_config_reg <= f_type == CCPU_CMD_SET_CONFIG_TYPE && n_reg[N_CONFIG];
-        mode_in_range_reg <= (b0 <= CCPU_MODE_TRACKING);
-        for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (b0 == l[7:0]);
-        timeout_over_reg <= (b2_5 > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
+        mode_in_range_reg <= (f_mode <= CCPU_MODE_TRACKING);
+        for (l = 0; l < LASERS; l = l + 1) win_laser_reg[l] <= (f_laser == l[7:0]);
+        timeout_over_reg <= (f_timeout > {{(32-AGE_W){1'b0}}, {AGE_W{1'b1}}});
         type_ok_reg <= type_status_reg || (type_mode_reg && mode_in_range_reg)
                        || (type_window_reg && win_laser_reg != 0) || type_config_reg;
     end
@@ -169,8 +202,8 @@ module cmd_decoder #(
     always @(posedge clk) begin
         for (l = 0; l < LASERS; l = l + 1) begin
             if (is_window_reg[l]) begin
-                lo_reg[l*W +: W] <= b1_4[W-1:0];
-                hi_reg[l*W +: W] <= b5_8[W-1:0];
+                lo_reg[l*W +: W] <= f_lo[W-1:0];
+                hi_reg[l*W +: W] <= f_hi[W-1:0];
             end
         end
     end
@@ -182,11 +215,11 @@ module cmd_decoder #(
         err_reg <= (applying && !accepted_reg) || (receiving && in_aborted);
         if (accepted_reg) seq_reg <= f_seq;
         // each register's enable is its own command's verdict (a strobe in the apply clock)
-        if (is_mode_reg) mode_reg <= b0;
+        if (is_mode_reg) mode_reg <= f_mode;
         if (is_config_reg) begin
-            mask_reg <= b0[LASERS-1:0];
-            glitch_reg <= b1;
-            timeout_reg <= timeout_over_reg ? {AGE_W{1'b1}} : b2_5[AGE_W-1:0];
+            mask_reg <= f_mask[LASERS-1:0];
+            glitch_reg <= f_glitch;
+            timeout_reg <= timeout_over_reg ? {AGE_W{1'b1}} : f_timeout[AGE_W-1:0];
         end
         if (applying || (receiving && in_aborted)) begin
             // start afresh

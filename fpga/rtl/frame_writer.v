@@ -27,7 +27,7 @@ module frame_writer #(
     input  wire                            queue_full,
     output wire                            status_take,   // strobe: a STATUS starts
     output wire                            capture_drop,  // strobe: a CAPTURE is dropped
-    output wire                            frame_done,    // strobe: the CAPTURE is written or dropped
+    output wire                            frame_done,    // strobe: a CAPTURE written or dropped
 
     // CAPTURE: the header, held from frame_start until the frame starts, and the chain
     input  wire [$clog2(LASERS)-1:0]       laser,
@@ -64,7 +64,6 @@ module frame_writer #(
     localparam integer AI = $clog2(LASERS);
     localparam integer CAP_BYTES = CCPU_CAPTURE_LEN;
     localparam integer STAT_BYTES = CCPU_STATUS_LEN;
-    localparam integer HDR_W = 4 + 8 + 2 * W;
 
     // ------------------------------------------------------------ state
     // One-hot. Leaving idle is decided a clock ahead from registers (go_*_reg), so the choice
@@ -100,8 +99,21 @@ module frame_writer #(
     always @(posedge clk) state_reg <= state_next;
 
     // ------------------------------------------------------------ slots
-    // slot s = 2 * byte + high nibble; byte 0 is the type, the body follows in the order of
-    // protocol/ccpu.toml
+    // The layout is protocol/ccpu.toml's (ccpu_protocol.vh). The header fields come before the
+    // photodiode fields, in any order among themselves; each field's register holds the low
+    // `bits` of each element, the rest of the element is padding.
+    localparam integer LASER_BITS = 4;  // laser_nibble
+    localparam integer FLAGS_BITS = 8;
+    localparam integer PULSES_BITS = 4; // photo_capture's pulse count field
+
+    // slot s = 2 * byte + high nibble; byte 0 is the type, the body follows
+    function automatic field_data(input integer q, input integer ofs, input integer size,
+                                  input integer count, input integer bits);
+        begin
+            field_data = q >= 2 * ofs && q < 2 * (ofs + size * count)
+                         && ((q - 2 * ofs) % (2 * size)) < bits / 4;
+        end
+    endfunction
     function automatic [255:0] cap_data_slots(input integer unused);
         integer s;
         integer q;
@@ -109,16 +121,72 @@ module frame_writer #(
             cap_data_slots = 256'd0;
             for (s = 2; s < 2 * (CAP_BYTES + 1); s = s + 1) begin
                 q = s - 2;  // nibble of the body
-                if (q < 2) cap_data_slots[s] = (q == 0);                   // laser
-                else if (q < 4) cap_data_slots[s] = 1'b1;                  // flags
-                else if (q < 52) cap_data_slots[s] = ((q - 4) % 8) < W / 4; // u32 x 6
-                else if (q < 68) cap_data_slots[s] = ((q - 52) % 4) < WIDTH_W / 4;  // width
-                else if (q < 132) cap_data_slots[s] = ((q - 68) % 4) < TIME_W / 4;  // u16 x 16
-                else cap_data_slots[s] = ((q - 132) % 2) == 0;             // pulses, u8 x 4
+                cap_data_slots[s] =
+                    field_data(q, CCPU_CAPTURE_LASER_OFFSET, CCPU_CAPTURE_LASER_SIZE,
+                               CCPU_CAPTURE_LASER_COUNT, LASER_BITS)
+                    | field_data(q, CCPU_CAPTURE_FLAGS_OFFSET, CCPU_CAPTURE_FLAGS_SIZE,
+                                 CCPU_CAPTURE_FLAGS_COUNT, FLAGS_BITS)
+                    | field_data(q, CCPU_CAPTURE_REV_COUNT_OFFSET, CCPU_CAPTURE_REV_COUNT_SIZE,
+                                 CCPU_CAPTURE_REV_COUNT_COUNT, W)
+                    | field_data(q, CCPU_CAPTURE_START_COUNT_OFFSET,
+                                 CCPU_CAPTURE_START_COUNT_SIZE, CCPU_CAPTURE_START_COUNT_COUNT, W)
+                    | field_data(q, CCPU_CAPTURE_FALL_COUNT_OFFSET, CCPU_CAPTURE_FALL_COUNT_SIZE,
+                                 CCPU_CAPTURE_FALL_COUNT_COUNT, W)
+                    | field_data(q, CCPU_CAPTURE_WIDTH_OFFSET, CCPU_CAPTURE_WIDTH_SIZE,
+                                 CCPU_CAPTURE_WIDTH_COUNT, WIDTH_W)
+                    | field_data(q, CCPU_CAPTURE_RISE_DT_OFFSET, CCPU_CAPTURE_RISE_DT_SIZE,
+                                 CCPU_CAPTURE_RISE_DT_COUNT, TIME_W)
+                    | field_data(q, CCPU_CAPTURE_RISE_SPAN_OFFSET, CCPU_CAPTURE_RISE_SPAN_SIZE,
+                                 CCPU_CAPTURE_RISE_SPAN_COUNT, TIME_W)
+                    | field_data(q, CCPU_CAPTURE_FALL_DT_OFFSET, CCPU_CAPTURE_FALL_DT_SIZE,
+                                 CCPU_CAPTURE_FALL_DT_COUNT, TIME_W)
+                    | field_data(q, CCPU_CAPTURE_FALL_SPAN_OFFSET, CCPU_CAPTURE_FALL_SPAN_SIZE,
+                                 CCPU_CAPTURE_FALL_SPAN_COUNT, TIME_W)
+                    | field_data(q, CCPU_CAPTURE_PULSES_OFFSET, CCPU_CAPTURE_PULSES_SIZE,
+                                 CCPU_CAPTURE_PULSES_COUNT, PULSES_BITS);
             end
         end
     endfunction
     localparam [255:0] CAP_DATA = cap_data_slots(0);
+
+    // the header snapshot: its fields' data nibbles in frame order
+    localparam integer HDR_W = LASER_BITS + FLAGS_BITS + 2 * W;
+    function automatic integer hdr_pos(input integer ofs);  // data nibbles before offset ofs
+        begin
+            hdr_pos = (CCPU_CAPTURE_LASER_OFFSET < ofs ? LASER_BITS / 4 : 0)
+                      + (CCPU_CAPTURE_FLAGS_OFFSET < ofs ? FLAGS_BITS / 4 : 0)
+                      + (CCPU_CAPTURE_REV_COUNT_OFFSET < ofs ? W / 4 : 0)
+                      + (CCPU_CAPTURE_START_COUNT_OFFSET < ofs ? W / 4 : 0);
+        end
+    endfunction
+    localparam integer POS_LASER = hdr_pos(CCPU_CAPTURE_LASER_OFFSET);
+    localparam integer POS_FLAGS = hdr_pos(CCPU_CAPTURE_FLAGS_OFFSET);
+    localparam integer POS_REV_COUNT = hdr_pos(CCPU_CAPTURE_REV_COUNT_OFFSET);
+    localparam integer POS_START_COUNT = hdr_pos(CCPU_CAPTURE_START_COUNT_OFFSET);
+    // the chain behind the header starts at the photodiode fields: they must all come later
+    function automatic header_first(input integer unused);
+        integer hdr_end;
+        begin
+            hdr_end = CCPU_CAPTURE_LASER_OFFSET;
+            if (CCPU_CAPTURE_FLAGS_OFFSET > hdr_end) hdr_end = CCPU_CAPTURE_FLAGS_OFFSET;
+            if (CCPU_CAPTURE_REV_COUNT_OFFSET > hdr_end) hdr_end = CCPU_CAPTURE_REV_COUNT_OFFSET;
+            if (CCPU_CAPTURE_START_COUNT_OFFSET > hdr_end)
+                hdr_end = CCPU_CAPTURE_START_COUNT_OFFSET;
+            header_first = hdr_end < CCPU_CAPTURE_FALL_COUNT_OFFSET
+                           && hdr_end < CCPU_CAPTURE_WIDTH_OFFSET
+                           && hdr_end < CCPU_CAPTURE_RISE_DT_OFFSET
+                           && hdr_end < CCPU_CAPTURE_RISE_SPAN_OFFSET
+                           && hdr_end < CCPU_CAPTURE_FALL_DT_OFFSET
+                           && hdr_end < CCPU_CAPTURE_FALL_SPAN_OFFSET
+                           && hdr_end < CCPU_CAPTURE_PULSES_OFFSET;
+        end
+    endfunction
+    generate
+        if (!header_first(0)) begin : layout_check
+            // elaboration stops here: no such module
+            capture_header_fields_must_precede_the_photodiode_fields stop ();
+        end
+    endgenerate
     localparam [7:0]   CAP_LAST = 2 * CAP_BYTES[7:0] + 8'd1;  // the high nibble of the last byte
     // CAP_DATA in a block RAM (a ROM), read every clock: the 8-input lookup costs no logic.
     // data_ahead_reg is the RAM's output register, which has no initial value on an iCE40; it
@@ -152,44 +220,81 @@ module frame_writer #(
     assign chain_shift_next = in_capture && shift_ahead_reg && !rst;
 
     wire [3:0] laser_nibble = {{(4-AI){1'b0}}, laser};  // LASERS <= 16
+    wire [HDR_W-1:0] hdr_load;
+    assign hdr_load[4*POS_LASER +: LASER_BITS] = laser_nibble;
+    assign hdr_load[4*POS_FLAGS +: FLAGS_BITS] = flags;
+    assign hdr_load[4*POS_REV_COUNT +: W] = rev_count;
+    assign hdr_load[4*POS_START_COUNT +: W] = start_count;
     wire [3:0] nibble = shift_reg ? hdr_reg[3:0] : 4'd0;
     always @(posedge clk) begin
         if (idle)
-            hdr_reg <= {start_count, rev_count, flags, laser_nibble};
+            hdr_reg <= hdr_load;
         else if (shift_reg)
             hdr_reg <= {chain_in, hdr_reg[HDR_W-1:4]};
     end
 
-    function [31:0] widen(input [W-1:0] v);
+    // ------------------------------------------------------------ STATUS bytes
+    // The body, little-endian, laid out by protocol/ccpu.toml, read out as 32-bit words (up to
+    // eight). The word for bytes 4k+1..4k+4 is loaded whole into stat_word_reg as byte 4k is
+    // written (the type byte, or the last byte of the word before) and shifted out a byte a
+    // clock. The load is an AND-OR of the words that are not constants under a one-hot select
+    // that is zero on the clocks that shift, ORed with the shifted word: two LUT levels.
+    localparam integer BODY_W = 256;
+    // value, cut to its field's bytes, at the field's offset
+    function automatic [BODY_W-1:0] at(input integer ofs, input integer bytes,
+                                       input [BODY_W-1:0] value);
         begin
-            widen = 32'd0;
+            at = (value & ~({BODY_W{1'b1}} << (8 * bytes))) << (8 * ofs);
+        end
+    endfunction
+    localparam integer REV_W = 8 * CCPU_STATUS_REV_COUNTS_SIZE;
+    function [REV_W-1:0] widen(input [W-1:0] v);
+        begin
+            widen = {REV_W{1'b0}};
             widen[W-1:0] = v;
         end
     endfunction
-
-    // ------------------------------------------------------------ STATUS bytes
-    // The body, little-endian, in the order of protocol/ccpu.toml (3 lasers): seven 32-bit
-    // words. The word for bytes 4k+1..4k+4 is loaded whole into stat_word_reg as byte 4k is
-    // written (the type byte, or the last byte of the word before) and shifted out a byte a
-    // clock. The load is an AND-OR of the five words that are not constants under a one-hot
-    // select that is zero on the clocks that shift, ORed with the shifted word: two LUT levels.
-    wire [7:0]  mask_byte = {{(8-LASERS){1'b0}}, laser_mask};
-    wire [31:0] stat_words [0:7];
+    wire [CCPU_STATUS_REV_COUNTS_COUNT*REV_W-1:0] rev_field;
     genvar g;
     generate
-        for (g = 0; g < 3; g = g + 1) begin : status_counts
+        for (g = 0; g < CCPU_STATUS_REV_COUNTS_COUNT; g = g + 1) begin : status_counts
             if (g < LASERS) begin : present
-                assign stat_words[1 + g] = widen(rev_counts[g*W +: W]);
+                assign rev_field[g*REV_W +: REV_W] = widen(rev_counts[g*W +: W]);
             end else begin : absent
-                assign stat_words[1 + g] = 32'd0;
+                assign rev_field[g*REV_W +: REV_W] = {REV_W{1'b0}};
             end
         end
     endgenerate
-    assign stat_words[0] = {mask_byte, faults, mode};
-    assign stat_words[4] = CLK_HZ;
-    assign stat_words[5] = CCPU_SCHEMA_HASH;
-    assign stat_words[6] = {last_seq, frames_dropped, cmd_errors, cmds_ok};
-    assign stat_words[7] = 32'd0;
+    // each field zero-extended into the body
+    /* verilator lint_off WIDTH */
+    wire [BODY_W-1:0] stat_body =
+          at(CCPU_STATUS_MODE_OFFSET,
+             CCPU_STATUS_MODE_SIZE * CCPU_STATUS_MODE_COUNT, mode)
+        | at(CCPU_STATUS_FAULTS_OFFSET,
+             CCPU_STATUS_FAULTS_SIZE * CCPU_STATUS_FAULTS_COUNT, faults)
+        | at(CCPU_STATUS_LASER_MASK_OFFSET,
+             CCPU_STATUS_LASER_MASK_SIZE * CCPU_STATUS_LASER_MASK_COUNT, laser_mask)
+        | at(CCPU_STATUS_REV_COUNTS_OFFSET,
+             CCPU_STATUS_REV_COUNTS_SIZE * CCPU_STATUS_REV_COUNTS_COUNT, rev_field)
+        | at(CCPU_STATUS_CLK_HZ_OFFSET,
+             CCPU_STATUS_CLK_HZ_SIZE * CCPU_STATUS_CLK_HZ_COUNT, CLK_HZ)
+        | at(CCPU_STATUS_SCHEMA_HASH_OFFSET,
+             CCPU_STATUS_SCHEMA_HASH_SIZE * CCPU_STATUS_SCHEMA_HASH_COUNT, CCPU_SCHEMA_HASH)
+        | at(CCPU_STATUS_COMMANDS_OK_OFFSET,
+             CCPU_STATUS_COMMANDS_OK_SIZE * CCPU_STATUS_COMMANDS_OK_COUNT, cmds_ok)
+        | at(CCPU_STATUS_COMMAND_ERRORS_OFFSET,
+             CCPU_STATUS_COMMAND_ERRORS_SIZE * CCPU_STATUS_COMMAND_ERRORS_COUNT, cmd_errors)
+        | at(CCPU_STATUS_FRAMES_DROPPED_OFFSET,
+             CCPU_STATUS_FRAMES_DROPPED_SIZE * CCPU_STATUS_FRAMES_DROPPED_COUNT, frames_dropped)
+        | at(CCPU_STATUS_LAST_COMMAND_SEQ_OFFSET,
+             CCPU_STATUS_LAST_COMMAND_SEQ_SIZE * CCPU_STATUS_LAST_COMMAND_SEQ_COUNT, last_seq);
+    /* verilator lint_on WIDTH */
+    wire [31:0] stat_words [0:7];
+    generate
+        for (g = 0; g < 8; g = g + 1) begin : status_words
+            assign stat_words[g] = stat_body[32*g +: 32];
+        end
+    endgenerate
 
     reg [7:0]  word_sel_reg = 8'd1;    // one-hot: the word the next load takes
     reg [7:0]  load_sel_reg = 8'd1;    // word_sel_reg on a clock that loads, else zero

@@ -156,17 +156,37 @@ def render_protocol_verilog(proto: Protocol, framing: Framing) -> str:
     for ename, members in proto.enums.items():
         for k, v in members.items():
             out.append(f"localparam [7:0] {P}_{ename.upper()}_{k} = 8'd{v};")
+    out.append(f"localparam integer FRAME_HEADER_BYTES = {HEADER_BYTES};  // type, seq")
+    out.append(f"localparam integer FRAME_CRC_BYTES = {CRC_BYTES};")
     for msg in proto.messages:
         if msg.to_host is not None:
             out.append(
                 f"localparam [7:0] {P}_{msg.name}_TYPE = 8'h{msg.id | proto.reply_flag:02X};"
             )
             out.append(f"localparam integer {P}_{msg.name}_LEN = {msg.to_host.size};")
+            out.extend(_verilog_offsets(f"{P}_{msg.name}", msg.to_host))
         if msg.to_device is not None:
             out.append(f"localparam [7:0] {P}_CMD_{msg.name}_TYPE = 8'h{msg.id:02X};")
             out.append(f"localparam integer {P}_CMD_{msg.name}_LEN = {msg.to_device.size};")
+            out.extend(_verilog_offsets(f"{P}_CMD_{msg.name}", msg.to_device))
     out.append("")
     return "\n".join(out)
+
+
+def _verilog_offsets(prefix: str, layout: Layout) -> list[str]:
+    """Each field's byte offset in the body (after type and seq), the size in bytes of one
+    element and the element count, as mavgen gives wire offsets: the RTL slices by name."""
+    lines = []
+    offset = 0
+    for f in layout.fields:
+        name = f"{prefix}_{f.name.upper()}"
+        size = SCALAR_TYPES[f.base][2]
+        lines.append(
+            f"localparam integer {name}_OFFSET = {offset}, {name}_SIZE = {size}, "
+            f"{name}_COUNT = {f.count};"
+        )
+        offset += f.size
+    return lines
 
 
 # ---------------------------------------------------------------- Python
