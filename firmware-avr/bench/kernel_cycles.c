@@ -116,8 +116,7 @@ int main(void)
                 continue;
             }
             PORTA = MARK_CORRECTED;
-            bearing_compute(&m, s, 0, &r);
-            bearing_range(&k, s, &r);
+            bearing_compute_range(&m, &k, s, 0, &r);
             PORTA = MARK_IDLE;
             sink_i = r.angle;
             PORTA = MARK_FLOAT;

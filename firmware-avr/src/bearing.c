@@ -227,8 +227,9 @@ static inline __attribute__((always_inline)) void window_sums(const bearing_mode
     *signal = (uint16_t)(s0 + sr1 + sl1 + sr2 + sl2);
 }
 
-void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated,
-                     bearing_result_t *out)
+static inline __attribute__((always_inline)) void compute(const bearing_model_t *m,
+                                                          const uint16_t *s, uint8_t saturated,
+                                                          bearing_result_t *out)
 {
     uint8_t active = 0;
     for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
@@ -290,20 +291,38 @@ static const uint16_t exp2_table[128] PROGMEM = {
     31379, 31549, 31720, 31893, 32066, 32240, 32415, 32591,
 };
 
-uint16_t bearing_log2_q8(uint16_t v)
+/* log2(v) in Q8, v >= 1: normalise by a byte, a nibble, two bits and one bit (a loop of
+ * single shifts took up to 15), then the table. */
+static inline __attribute__((always_inline)) uint16_t log2_q8(uint16_t v)
 {
     uint8_t n = 15;
-    if (!(v & 0xFF00u)) { /* normalise: the mantissa's top bit at bit 15, a byte at a time */
+    if (!(v & 0xFF00u)) {
         v <<= 8;
         n = 7;
     }
-    while (!(v & 0x8000u)) {
-        v <<= 1;
+    uint8_t hi = (uint8_t)(v >> 8), lo = (uint8_t)v;
+    if (!(hi & 0xF0u)) { /* by bytes: swap and mask, no 16-bit shift loop */
+        hi = (uint8_t)((uint8_t)(hi << 4) | (uint8_t)(lo >> 4));
+        lo = (uint8_t)(lo << 4);
+        n -= 4;
+    }
+    v = (uint16_t)((uint16_t)hi << 8) | lo;
+    if (!(hi & 0xC0u)) {
+        v = (uint16_t)(v << 2);
+        n -= 2;
+    }
+    if (!(v & 0x8000u)) {
+        v = (uint16_t)(v << 1);
         n--;
     }
     /* the 8 bits below the top one index the table */
     uint8_t i = (uint8_t)((uint16_t)(v << 1) >> 8);
     return (uint16_t)((uint16_t)n << 8) + TABLE_U8(log2_table, i);
+}
+
+uint16_t bearing_log2_q8(uint16_t v)
+{
+    return log2_q8(v);
 }
 
 /* Clamped node index and 0..256 fraction for an axis position p (one node = 256). */
@@ -335,13 +354,14 @@ static inline __attribute__((always_inline)) int16_t lerp8(int8_t v0, int8_t v1,
     if (f == 256) {
         return (int16_t)(v1 * 256);
     }
-    uint16_t step = (uint16_t)((uint16_t)(v1 - v0) * (uint16_t)f); /* modulo 2^16 */
+    uint16_t step = (uint16_t)((uint16_t)(v1 - v0) * (uint8_t)f); /* modulo 2^16 */
     return (int16_t)(uint16_t)((uint16_t)(v0 * 256) + step);
 }
 
-void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
+/* The front window's sum is out->signal: IR1 + IR2 + IR8 + IR3 + IR7. */
+static inline __attribute__((always_inline)) void range(const bearing_correction_t *k,
+                                                        bearing_result_t *out)
 {
-    (void)s; /* the front window's sum is out->signal: IR1 + IR2 + IR8 + IR3 + IR7 */
     out->range = 0;
     out->range_status = MONA_RANGE_STATUS_NONE;
     uint16_t total = out->signal;
@@ -349,11 +369,11 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
         out->centre != 0 || total == 0) {
         return;
     }
-    uint16_t ell = bearing_log2_q8(total);
+    uint16_t ell = log2_q8(total);
     /* theta nodes 7.5 deg = 65536 / 48 bam16 apart: node units are bam16 x 48 / 256, i.e.
      * floor(3 bam16 / 16); -30 deg is 4 nodes below 0 */
-    int32_t a3 = (int32_t)out->angle + ((int32_t)out->angle << 1);
-    int16_t a3_16 = (int16_t)((int16_t)(a3 >> 8) << 4) + (uint8_t)((uint8_t)a3 >> 4); /* a3 >> 4 */
+    /* floor(3 a / 16) = floor(48 a / 256): one 16 x 8 product, its middle bytes */
+    int16_t a3_16 = (int16_t)(mul_s16_u8(out->angle, 48) >> 8);
     node_t t = node_at((int16_t)(a3_16 + (4 << 8)), CORR_T_NODES - 1);
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
     int16_t h0 = k->h[l.i], h1 = k->h[l.i + 1]; /* 0..32767: the difference fits int16 */
@@ -384,11 +404,38 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
     if (k->flags & CORR_FLAG_BEARING) {
         /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */
         node_t v = node_at((int16_t)((y - 18362) >> 2), CORR_Y_NODES - 1);
-        const int8_t *c0 = k->c[t.i], *c1 = k->c[t.i + 1];
-        int16_t a = lerp8(c0[v.i], c1[v.i], t.f);
-        int16_t b = lerp8(c0[v.i + 1], c1[v.i + 1], t.f);
-        int32_t sum = mul_su(a, (uint16_t)(256 - v.f)) + mul_su(b, v.f);
+        const int8_t *c0 = &k->c[0][0] + (uint8_t)(t.i * CORR_Y_NODES) + v.i, *c1 = c0 + CORR_Y_NODES;
+        int16_t a = lerp8(c0[0], c1[0], t.f);
+        int16_t b = lerp8(c0[1], c1[1], t.f);
+        int32_t sum; /* a (256 - f) + b f: 16 x 8 products unless f is 0 or 256 */
+        if (v.f == 0) {
+            sum = (int32_t)a << 8;
+        } else if (v.f == 256) {
+            sum = (int32_t)b << 8;
+        } else {
+            sum = mul_s16_u8(a, (uint8_t)(256 - v.f)) + mul_s16_u8(b, (uint8_t)v.f);
+        }
         int16_t delta = (int16_t)((sum + 512) >> 8) >> 2; /* (sum + 512) >> 10 */
         out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)delta);
     }
+}
+
+void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated,
+                     bearing_result_t *out)
+{
+    compute(m, s, saturated, out);
+}
+
+void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
+{
+    (void)s;
+    range(k, out);
+}
+
+/* One function for both: the call and its register saves are paid once (about 100 cycles). */
+void bearing_compute_range(const bearing_model_t *m, const bearing_correction_t *k,
+                           const uint16_t *s, uint8_t saturated, bearing_result_t *out)
+{
+    compute(m, s, saturated, out);
+    range(k, out);
 }

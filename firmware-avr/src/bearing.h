@@ -87,6 +87,10 @@ void bearing_correction_default(bearing_correction_t *c);
  * out->range_status and, with the correction on, out->angle). */
 void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out);
 
+/* bearing_compute then bearing_range in one call (what the firmware runs per set). */
+void bearing_compute_range(const bearing_model_t *m, const bearing_correction_t *k,
+                           const uint16_t *s, uint8_t saturated, bearing_result_t *out);
+
 /* bearing_compute + bearing_range for n rows (the host kernel's reference). */
 void bearing_range_batch(const bearing_weights_t *w, const bearing_correction_t *k,
                          const uint16_t *s, const uint8_t *saturated, uint32_t n, int16_t *angle,

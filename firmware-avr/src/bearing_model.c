@@ -130,8 +130,7 @@ void bearing_range_batch(const bearing_weights_t *w, const bearing_correction_t 
     bearing_result_t r;
     bearing_model_load(&m, w);
     for (uint32_t row = 0; row < n; row++) {
-        bearing_compute(&m, s + row * BEARING_SENSORS, saturated[row], &r);
-        bearing_range(k, s + row * BEARING_SENSORS, &r);
+        bearing_compute_range(&m, k, s + row * BEARING_SENSORS, saturated[row], &r);
         angle[row] = r.angle;
         status[row] = r.status;
         range[row] = r.range;

@@ -51,8 +51,7 @@ static void on_set(const sampling_set_t raw)
 {
     uint8_t saturated;
     sampling_demodulate(raw, dev.s, &saturated);
-    bearing_compute(&dev.model, dev.s, saturated, &dev.result);
-    bearing_range(&dev.corr.corr, dev.s, &dev.result);
+    bearing_compute_range(&dev.model, &dev.corr.corr, dev.s, saturated, &dev.result);
     BOARD_LED_PORT ^= _BV(BOARD_LED_BIT);
     if (dev.stream_sets && ++sets_since_frame >= dev.stream_sets) {
         static uint8_t frame[HANDLER_REPLY_MAX];

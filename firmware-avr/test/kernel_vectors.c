@@ -188,8 +188,12 @@ int main(void)
             draw_counts(s, n);
             uint8_t saturated = (rnd() & 7u) == 0 ? (uint8_t)rnd() : 0;
             bearing_result_t r;
-            bearing_compute(&m, s, saturated, &r);
-            bearing_range(&k, s, &r);
+            if (n & 4u) { /* the two calls, or the firmware's one (every kind of counts) */
+                bearing_compute(&m, s, saturated, &r);
+                bearing_range(&k, s, &r);
+            } else {
+                bearing_compute_range(&m, &k, s, saturated, &r);
+            }
             put('V');
             for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
                 hex(s[i], 3);
