@@ -17,12 +17,12 @@ formal = importlib.util.module_from_spec(_spec)
 sys.modules["formal_run"] = formal  # dataclasses look their module up by name
 _spec.loader.exec_module(formal)
 
+# prove_order asserts all of frame_queue:prove too; the XOR-doubling decoder (prove_x2) is not
+# the CCPU's build: both are left to make -C fpga formal
 QUICK = [
     "uart_tx:prove",
     "uart_rx:prove",
     "quad_decoder:prove_4x",
-    "quad_decoder:prove_x2",
-    "frame_queue:prove",
     "frame_queue:prove_order",
     "laser_sequencer:prove",
     "slip_rx:prove",
