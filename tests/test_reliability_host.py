@@ -103,3 +103,10 @@ def test_a_log_never_truncates_the_partial_log_of_an_interrupted_session(tmp_pat
     with pytest.raises(LogError, match="interrupted session"):
         SessionLog(tmp_path / "run.log", "", "test")
     assert (tmp_path / "run.log.partial").read_text() == "the only record of a crashed session\n"
+
+
+def test_watch_refuses_a_negative_count_before_opening_the_port(capsys):
+    from theodolite.cli import main
+
+    assert main(["bearing", "watch", "--port", "/dev/no-such-port", "--count", "-1"]) == 2
+    assert "--count must be >= 0" in capsys.readouterr().err

@@ -501,6 +501,8 @@ def _read(args) -> int:
 
 
 def _watch(args) -> int:
+    if args.count < 0:
+        raise TheodoliteError(f"--count must be >= 0 (0: until Ctrl-C), got {args.count}")
     with _connect(args) as client:
         sets = rate_to_sets(args.rate, client.info().set_us)
         client.start_stream(sets)

@@ -562,7 +562,8 @@ def _judge(o: Outcome, bad: Bad, long: bool, before, after, argv) -> None:
         if not long or bad.must_refuse:
             o.problems.append(f"no answer within {LONG_TIMEOUT_S if long else CASE_TIMEOUT_S:g} s")
         return
-    if o.code not in (0, bad.expect, 130):
+    allowed = {0, bad.expect, 130} | ({EXIT_DEVICE} if not bad.must_refuse else set())
+    if o.code not in allowed:  # a value that may be valid may meet a device that fails later
         o.problems.append(f"exit {o.code}, expected {bad.expect}")
     if o.code == 0 and bad.must_refuse and bad.expect == EXIT_INPUT:
         o.problems.append("accepted")
