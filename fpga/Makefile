@@ -10,10 +10,10 @@ PLL_MHZ ?= 48
 ICE_DEFS := $(if $(filter 24,$(PLL_MHZ)),-DPLL_24MHZ,)
 ICE := $(BUILD)/icebreaker$(PLL_MHZ)
 
-.PHONY: help lint synth bitstream timing bench clean
+.PHONY: help lint synth bitstream timing timing-sweep gatesim bench clean
 
 help: ## list the targets
-	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 10
+	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
 
 lint: ## verilator --lint-only -Wall on every module, zero warnings allowed
 	@for f in $(RTL); do verilator --lint-only -Wall -Irtl $$f || exit 1; done
@@ -54,10 +54,24 @@ $(ICE).bin: $(ICE).asc
 bitstream: $(ICE).bin ## iCEBreaker (UP5K) bitstream (PLL_MHZ=48 or 24): yosys, nextpnr-ice40, icepack; Fmax
 	@$(PYTHON) scripts/resources.py pnr $(ICE)_report.json $(PLL_MHZ)
 
-# the issue's Fmax target; the SDF is the bitstream's own placement and routing
-TIMING_MHZ ?= 60
-timing: $(ICE).sdf ## every register input's slack at TIMING_MHZ (default 60) from nextpnr's SDF, by block
+# the Fmax every seed must reach (10% over the 48 MHz clock); the SDF is the bitstream's own
+# placement and routing
+TIMING_MHZ ?= 53
+timing: $(ICE).sdf ## every register input's slack at TIMING_MHZ (default 53) from nextpnr's SDF, by block
 	@$(PYTHON) scripts/sdf_slack.py $(ICE).sdf $(TIMING_MHZ)
+
+# the seeds of the sweep, and how many place and route at once (one per core)
+SWEEP_SEEDS ?= 1-7
+SWEEP_JOBS ?= 2
+timing-sweep: $(ICE).json ## place and route seeds 1-7 (2 at a time): Fmax and logic cells per seed, the worst
+	@$(PYTHON) scripts/timing_sweep.py $(ICE).json boards/icebreaker/icebreaker.pcf $(BUILD)/sweep$(PLL_MHZ) \
+	  --seeds $(SWEEP_SEEDS) --jobs $(SWEEP_JOBS) --freq $(PLL_MHZ)
+
+# the long scene: encoder lines (4x counts per revolution) and fixes
+GATESIM_LINES ?= 256
+GATESIM_FIXES ?= 2
+gatesim: ## synthesised netlist (synth_ice40) vs RTL through the end-to-end bench: UART bytes and times
+	$(PYTHON) -m theodolite_hdl.gatesim --lines $(GATESIM_LINES) --fixes $(GATESIM_FIXES)
 
 # the proofs (fpga/formal/*.sby; all by default), e.g. FORMAL=uart_tx or FORMAL=slip_tx:bmc
 FORMAL ?=

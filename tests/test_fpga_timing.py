@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import sys
 
 import pytest
@@ -128,3 +129,74 @@ def test_a_bad_frequency_is_a_one_line_error(sdf_slack, tmp_path, capsys, mhz):
     assert sdf_slack.main(["sdf_slack.py", str(sdf), mhz]) == 1
     err = capsys.readouterr().err
     assert err.startswith("error: MHZ must be a positive number") and err.count("\n") == 1
+
+
+# ---------------------------------------------------------------- timing_sweep.py
+
+FAKE_NEXTPNR = """#!/bin/sh
+# nextpnr-ice40 stand-in: writes the --report JSON with an Fmax of 50 + seed MHz
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seed) seed=$2; shift ;;
+    --report) report=$2; shift ;;
+  esac
+  shift
+done
+cat > "$report" <<JSON
+{"fmax": {"clk": {"achieved": $((50 + seed)).5, "constraint": 48}},
+ "utilization": {"ICESTORM_LC": {"used": $((3400 + seed)), "available": 5280}}}
+JSON
+"""
+
+
+@pytest.fixture
+def timing_sweep(tmp_path, monkeypatch):
+    path = REPO / "fpga" / "scripts" / "timing_sweep.py"
+    spec = importlib.util.spec_from_file_location("timing_sweep", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["timing_sweep"] = module
+    spec.loader.exec_module(module)
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    fake = bin_dir / "nextpnr-ice40"
+    fake.write_text(FAKE_NEXTPNR)
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}:{os.environ['PATH']}")
+    for name in ("design.json", "pins.pcf"):
+        (tmp_path / name).write_text("{}")
+    return module
+
+
+def sweep(module, tmp_path, *extra):
+    return module.main(
+        [str(tmp_path / "design.json"), str(tmp_path / "pins.pcf"), str(tmp_path / "out"), *extra]
+    )
+
+
+def test_the_sweep_prints_each_seed_and_the_worst(timing_sweep, tmp_path, capsys):
+    assert sweep(timing_sweep, tmp_path, "--seeds", "1-4", "--min-mhz", "51") == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("seed 1: Fmax  51.50 MHz, 3401 logic cells")
+    assert lines[4].startswith("worst: seed 1, 51.50 MHz (meets >= 51 MHz on every seed)")
+    figures = json.loads(lines[-1])
+    assert figures["fmax_by_seed_mhz"] == {"1": 51.5, "2": 52.5, "3": 53.5, "4": 54.5}
+    assert figures["fmax_worst_seed"] == 1 and figures["up5k_lc_seed1"] == 3401
+    assert figures["sweep_meets_targets"] is True
+
+
+def test_a_seed_under_the_target_fails_the_sweep(timing_sweep, tmp_path, capsys):
+    assert sweep(timing_sweep, tmp_path, "--seeds", "1,5", "--min-mhz", "53") == 1
+    out = capsys.readouterr().out
+    assert "worst: seed 1, 51.50 MHz (MISSES >= 53 MHz on every seed)" in out
+    # too many cells (3403) at the first seed swept
+    assert (
+        sweep(timing_sweep, tmp_path, "--seeds", "3", "--min-mhz", "50", "--max-lcs", "3400") == 1
+    )
+
+
+@pytest.mark.parametrize("seeds", ["0-3", "a-b", "1,,2"])
+def test_bad_seeds_are_a_usage_error(timing_sweep, tmp_path, capsys, seeds):
+    with pytest.raises(SystemExit) as exc:
+        sweep(timing_sweep, tmp_path, "--seeds", seeds)
+    assert exc.value.code == 2
+    assert "seeds" in capsys.readouterr().err

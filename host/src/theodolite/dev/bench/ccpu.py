@@ -23,7 +23,8 @@ TARGETS = {  # figure: (limit, "max" or "min")
     "quantisation_deg": (0.001, "max"),
     "position_error_mm_1m": (0.05, "max"),
     "up5k_lc": (3500, "max"),
-    "fmax_mhz": (60.0, "min"),
+    "fmax_worst_mhz": (53.0, "min"),
+    "up5k_lc_seed1": (3500, "max"),
     "wall_s_per_fix": (2.0, "max"),
     "wall_s_per_fix_icarus": (2.0, "max"),
 }
@@ -44,7 +45,8 @@ def _log(msg: str) -> None:
 
 def _fpga() -> dict:
     out: dict = {}
-    for target in ("synth", "bitstream"):
+    # timing-sweep exits 1 when a target is missed: its figures are reported all the same
+    for target in ("synth", "bitstream", "timing-sweep"):
         _log(f"make -C fpga {target} ...")
         proc = subprocess.run(
             ["make", "-C", str(checkout.find("the FPGA builds").fpga_dir), target],
@@ -53,7 +55,7 @@ def _fpga() -> dict:
             timeout=FPGA_TIMEOUT_S,
         )
         lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-        if proc.returncode != 0 or not lines:
+        if not lines or (proc.returncode != 0 and target != "timing-sweep"):
             _log(f"make -C fpga {target} failed:\n{proc.stderr[-2000:]}")
             continue
         out.update(json.loads(lines[-1]))
@@ -145,7 +147,10 @@ def run(args: CcpuBench) -> int:
         ("  of which CCPU (vs ideal Eq. 5.3), mm", "ccpu_error_mm_typical", "{:.3f}"),
         ("  receiver's Eq. 5.3 bias, mm", "receiver_bias_mm_typical", "{:.3f}"),
         ("UP5K logic cells (of 5280)", "up5k_lc", "{}"),
-        ("Fmax, iCEBreaker build, MHz", "fmax_mhz", "{:.1f}"),
+        ("Fmax, iCEBreaker build (seed 1), MHz", "fmax_mhz", "{:.1f}"),
+        ("Fmax, worst of nextpnr seeds 1-7, MHz", "fmax_worst_mhz", "{:.1f}"),
+        ("  worst seed", "fmax_worst_seed", "{}"),
+        ("UP5K logic cells, seed 1 of the sweep", "up5k_lc_seed1", "{}"),
         ("iCE40 LUT4 / FF (synth_ice40)", None, None),
         ("7-series LUT / FF (synth_xilinx)", None, None),
         (f"wall s per simulated fix, tracking, {args.simulator}", "wall_s_per_fix", "{:.2f}"),

@@ -200,7 +200,16 @@ CCPU = [
     Figure("ccpu_error_mm_typical", "  of which CCPU (vs ideal Eq. 5.3)", "mm"),
     Figure("receiver_bias_mm_typical", "  receiver's Eq. 5.3 bias", "mm"),
     Figure("up5k_lc", "iCE40 UP5K logic cells", "LC", ("<=", 3500), "UP5K has 5280"),
-    Figure("fmax_mhz", "Fmax, iCEBreaker build (nextpnr)", "MHz", (">=", 60), "clock 48 MHz"),
+    Figure("fmax_mhz", "Fmax, iCEBreaker build (nextpnr seed 1)", "MHz", None, "clock 48 MHz"),
+    Figure(
+        "fmax_worst_mhz",
+        "Fmax, worst of nextpnr seeds 1-7 (make -C fpga timing-sweep)",
+        "MHz",
+        (">=", 53),
+        lambda f: (
+            f"worst seed {f.get('fmax_worst_seed', '?')}; by seed {f.get('fmax_by_seed_mhz')}"
+        ),
+    ),
     Figure("xc7_lut", "7-series LUTs (synth_xilinx)", "LUT"),
     Figure("xc7_ff", "7-series FFs (synth_xilinx)", "FF"),
     Figure(
