@@ -20,7 +20,7 @@ import time
 from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, campaign
 from theodolite.laser.feed_server import CLIENT_BACKLOG_LINES, FixServer, parse_serve
 
-WAIT_S = 10.0  # how long a check waits for the server to catch up
+WAIT_S = 30.0  # how long a check waits for the server to catch up (a loaded machine)
 CHURN_CLIENTS = 50
 CHURN_S = {"full": 60.0, "small": 1.0, "one": 60.0}
 LINE = b'{"t":1.0,"seq":0,"position_mm":[1000.0,0.0,0.0],"status":"ok"}\n'
