@@ -19,6 +19,7 @@ import cocotb
 import numpy as np
 from cocotb.triggers import ClockCycles, Edge, Timer
 
+from theodolite.errors import TheodoliteError
 from theodolite.laser.frames import Capture, CcpuFrameReader, Status
 from theodolite.laser.session import WindowFollower
 from theodolite_hdl import fault_events
@@ -72,6 +73,7 @@ class FaultBench(CcpuBench):
         self.frames: list[dict] = []  # every frame the host decoded, with its time (revs)
         self.fix_revs: list[list] = []  # [rev, mode, all captures TRACKING-flagged]
         self.direction_changes = 0
+        self.refused: list[list] = []  # [rev, why] of captures that completed no fix
         self.rx_flipped = self.tx_flipped = self.tx_bytes = 0
         self.rx_hit_offsets: list[int] = []  # offsets in the line's bytes that were flipped
         self._host_offset = 0
@@ -152,7 +154,11 @@ class FaultBench(CcpuBench):
                     continue
                 if tracking:
                     self.follower(frame)
-                fix = self.assembler.add(frame)
+                try:
+                    fix = self.assembler.add(frame)
+                except TheodoliteError as exc:  # angles no fix can come from: the host refuses
+                    self.refused.append([round(self.rev(t_s), 4), str(exc)])
+                    continue
                 if fix is not None:
                     every_tracking = all(c.has("TRACKING") for c in fix.captures)
                     self.fix_revs.append(
@@ -164,6 +170,7 @@ class FaultBench(CcpuBench):
         return {
             "frames": self.frames,
             "fixes": self.fix_revs,
+            "refused": self.refused,
             "stream": bytes(self.sink.received).hex(),  # the line's bytes, before line errors
             "reader_stats": self.host_reader.stats.as_dict(),
             "direction_changes": self.direction_changes,

@@ -62,7 +62,7 @@ def _pairs(ev: Events, index: int) -> tuple[np.ndarray, np.ndarray]:
     return pos[0 : 2 * n : 2], pos[1 : 2 * n : 2]
 
 
-def _glitch_times(ev: Events, fault: dict, rev_s: float, rng: np.random.Generator) -> np.ndarray:
+def _glitch_times(ev: Events, fault: dict, rev_s: float, clock_s: float, rng) -> np.ndarray:
     """Where the glitches go: every `every_rev` revolutions; on an encoder line half way
     between two edges of its motor (so a glitch never meets a real edge in the filter)."""
     start, stop = fault["on_rev"] * rev_s, fault["off_rev"] * rev_s
@@ -75,11 +75,19 @@ def _glitch_times(ev: Events, fault: dict, rev_s: float, rng: np.random.Generato
         edges = np.sort(ev.t_s[(ev.index == enc_a(m)) | (ev.index == enc_b(m))])
         k = np.clip(np.searchsorted(edges, t), 1, len(edges) - 1)
         t = 0.5 * (edges[k - 1] + edges[k])
+    else:  # away from the line's own edges (a beam-break pulse)
+        own = np.sort(ev.t_s[ev.index == sig])
+        if len(own):
+            k = np.clip(np.searchsorted(own, t), 1, len(own) - 1)
+            near = np.minimum(np.abs(t - own[k - 1]), np.abs(own[k] - t))
+            t = t[near > fault["width_clocks"] * 4 * clock_s]
     return t
 
 
 def _level_at(ev: Events, index: int, t: np.ndarray) -> np.ndarray:
     pos = np.flatnonzero(ev.index == index)
+    if not len(pos):
+        return np.zeros(len(t), np.int64)
     k = np.searchsorted(ev.t_s[pos], t, side="right") - 1
     return np.where(k >= 0, ev.level[pos[np.maximum(k, 0)]], 0)
 
@@ -99,14 +107,14 @@ def _apply_one(ev, fault, rev_s, clock_s, rng) -> Events:
     on, off = fault["on_rev"] * rev_s, fault["off_rev"] * rev_s
     if kind == "glitch":  # the line flips for width_clocks, then back
         sig = fault["signal"]
-        t = _glitch_times(ev, fault, rev_s, rng)
+        t = _glitch_times(ev, fault, rev_s, clock_s, rng)
         width = fault["width_clocks"] * clock_s
         level = 1 - _level_at(ev, sig, t)
         n = len(t)
         return _merge(ev, keep, np.r_[t, t + width], [sig] * 2 * n, np.r_[level, 1 - level])
     if kind == "illegal":  # both encoder lines of motor m flip in the same instant, and back
         m = fault["motor"]
-        t = _glitch_times(ev, {**fault, "signal": enc_a(m)}, rev_s, rng)
+        t = _glitch_times(ev, {**fault, "signal": enc_a(m)}, rev_s, clock_s, rng)
         width = fault.get("width_clocks", 10) * clock_s
         ts, idx, lvl = [], [], []
         for sig in (enc_a(m), enc_b(m)):

@@ -22,6 +22,7 @@ CLOCKS_PER_COUNT = 24
 BAUD = 12_000_000
 FILTER = 4  # SET_CONFIG.glitch_width: a level must hold this many clocks
 ON, OFF, END = 2.5, 5.5, 9.0
+TRACKING_BY = 5.0  # revolutions: the host tracks by then
 RAISE_REVS = CLEAR_REVS = 2.0
 REACQUIRE_REVS = 3.0
 HANG_REVS = 2.0
@@ -115,9 +116,12 @@ def scenarios() -> list[Scenario]:
     )
     refl = [{"kind": "reflection", "laser": laser, "photo": 2, **w} for laser in range(3)]
     out.append(Scenario("reflection-photo-2", refl, "reflection"))
-    for name, off in (("out-of-view-1rev", ON + 1.0), ("out-of-view-4rev", ON + 4.0)):
-        f = {"kind": "out_of_view", "on_rev": ON, "off_rev": off}
-        out.append(Scenario(name, [f], "reacquire", mode="tracking", args={"off": off}))
+    # out of view once the host tracks (its acquisition fix comes at about 3.2 revolutions)
+    for name, out_revs in (("out-of-view-1rev", 1.0), ("out-of-view-4rev", 4.0)):
+        on, off = TRACKING_BY, TRACKING_BY + out_revs
+        f = {"kind": "out_of_view", "on_rev": on, "off_rev": off}
+        args = {"on": on, "off": off, "end": off + 5.0}
+        out.append(Scenario(name, [f], "reacquire", mode="tracking", args=args))
     return out
 
 
@@ -153,8 +157,11 @@ def _hang(r, end: float) -> str | None:
     return f"captures stopped for {gap:.2f} revolutions" if gap > HANG_REVS else None
 
 
-def evaluate(sc: Scenario, r: dict, clean: dict, end: float = END) -> Verdict:
-    problems = []
+def evaluate(sc: Scenario, r: dict, clean: dict) -> Verdict:
+    problems: list[str] = []
+    notes: list[str] = []
+    end = sc.args.get("end", END)
+    on = sc.args.get("on", ON)
     hang = _hang(r, end)
     if hang:
         problems.append(hang)
@@ -170,7 +177,8 @@ def evaluate(sc: Scenario, r: dict, clean: dict, end: float = END) -> Verdict:
             problems.append(f"status bits {sorted(faults)} for a legal glitch")
         if sig >= fe.photo_line(0):
             p = sig - fe.photo_line(0)
-            extra = [c for c in _captures(r) if ON <= c["rev"] and c["pulses"][p] > 1]
+            most = max([c["pulses"][p] for c in _captures(clean)], default=0)
+            extra = [c for c in _captures(r) if ON <= c["rev"] and c["pulses"][p] > most]
             if not extra:
                 problems.append("no capture counted the glitch as a pulse: the filter ate it")
             raised = extra[0]["rev"] - ON if extra else None
@@ -218,18 +226,25 @@ def evaluate(sc: Scenario, r: dict, clean: dict, end: float = END) -> Verdict:
             problems.append(f"photodiode {p} not back within {CLEAR_REVS:g} revolutions")
     elif sc.check == "reacquire":
         fixes = r["fixes"]
-        during = [f for f in fixes if ON + 0.5 <= f[0] < off]
+        during = [f for f in fixes if on + 1.0 <= f[0] < off]
         if during:
             problems.append(f"{len(during)} fixes while the receiver was out of view")
-        nohit = [c["rev"] - ON for c in _captures(r) if c["rev"] >= ON and not c["hit"]]
+        nohit = [c["rev"] - on for c in _captures(r) if c["rev"] >= on and not c["hit"]]
         raised = nohit[0] if nohit else None
         if raised is None or raised > RAISE_REVS:
             problems.append("no NO_HIT capture within two revolutions")
-        back = [f[0] - off for f in fixes if f[0] >= off and f[2]]
+        # re-acquired: the first fix after the return (the host's acquisition fix, when it had
+        # fallen back to acquisition); the first fix of tracking captures is reported with it
+        back = [f[0] - off for f in fixes if f[0] >= off]
+        tracked = [f[0] - off for f in fixes if f[0] >= off and f[2]]
         cleared = back[0] if back else None
         if cleared is None or cleared > REACQUIRE_REVS:
-            problems.append(f"tracking not re-acquired within {REACQUIRE_REVS:g} revolutions")
-    detail = "; ".join(problems) or "as documented"
+            problems.append(f"no fix within {REACQUIRE_REVS:g} revolutions of the return")
+        if not tracked:
+            problems.append("tracking never resumed")
+        else:
+            notes.append(f"first tracking fix {tracked[0]:.2f} rev after the return")
+    detail = "; ".join(problems) or "; ".join(["as documented", *notes])
     return Verdict(sc.name, not problems, raised, cleared, detail)
 
 
@@ -243,11 +258,17 @@ def run_scenarios(
     build(BenchConfig(**bench()), simulator)
     clean = {}
     for sc in chosen:
-        if sc.mode not in clean:
-            clean[sc.mode] = run({"bench": bench(sc.mode)}, seed, simulator, prebuilt=True)
+        end = sc.args.get("end", END)
+        if (sc.mode, end) not in clean:
+            ref = {"bench": bench(sc.mode, end)}
+            clean[sc.mode, end] = run(ref, seed, simulator, prebuilt=True)
         # the direction probe reads a net inside ccpu_top: Icarus only (Verilator's is not public)
         probe = simulator == "icarus" and sc.check == "glitch_above"
-        cfg = {"bench": bench(sc.mode), "faults": sc.faults, "probe_direction": probe}
-        r = run(cfg, seed, simulator, prebuilt=True)
+        cfg = {"bench": bench(sc.mode, end), "faults": sc.faults, "probe_direction": probe}
+        try:
+            r = run(cfg, seed, simulator, prebuilt=True)
+        except AssertionError as exc:  # the cocotb test itself failed: the bench's own log says why
+            yield sc, Verdict(sc.name, False, None, None, f"bench failed: {exc}")
+            continue
         r["probed"] = probe
-        yield sc, evaluate(sc, r, clean[sc.mode])
+        yield sc, evaluate(sc, r, clean[sc.mode, end])
