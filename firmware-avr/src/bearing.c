@@ -26,6 +26,65 @@ static const uint16_t atan_table[65] PROGMEM = {
     28467, 28857, 29241, 29619, 29991, 30357, 30718, 31073, 31423, 31767, 32106, 32439, 32768,
 };
 
+/* a * b for a signed 16-bit and b unsigned 8-bit: two hardware multiplies on the AVR. */
+static inline __attribute__((always_inline)) int32_t mul_s16_u8(int16_t a, uint8_t b)
+{
+#ifdef __AVR__
+    int32_t r;
+    __asm__("mul   %A1, %2\n\t"
+            "movw  %A0, r0\n\t"
+            "mulsu %B1, %2\n\t"
+            "mov   %C0, r1\n\t"
+            "mov   %D0, r1\n\t"
+            "lsl   %D0\n\t"
+            "sbc   %D0, %D0\n\t" /* the high product's sign, extended */
+            "add   %B0, r0\n\t"
+            "clr   __zero_reg__\n\t"
+            "adc   %C0, __zero_reg__\n\t"
+            "adc   %D0, __zero_reg__"
+            : "=&r"(r)
+            : "a"(a), "a"(b));
+    return r;
+#else
+    return (int32_t)a * b;
+#endif
+}
+
+/*
+ * (a * b) / 256 for a signed 16-bit and b unsigned 8-bit, when it fits int16: floor, or ceil.
+ * The low product's low byte matters only to the ceil, so two multiplies and no 32-bit
+ * shift; for the ceil, neg sets the carry exactly when that byte is not 0, and it is added.
+ */
+#ifdef __AVR__
+#define MULHI_ASM(a, b, rounding)                                                                \
+    ({                                                                                             \
+        int16_t r_;                                                                                \
+        __asm__("mul   %A1, %2\n\t"                                                               \
+                "mov   %A0, r1\n\t"                                                               \
+                "clr   %B0\n\t" rounding                                                          \
+                "mulsu %B1, %2\n\t"                                                               \
+                "add   %A0, r0\n\t"                                                               \
+                "adc   %B0, r1\n\t"                                                               \
+                "clr   __zero_reg__"                                                             \
+                : "=&r"(r_)                                                                      \
+                : "a"(a), "a"(b));                                                               \
+        r_;                                                                                        \
+    })
+#define MULHI(a, b, rounding, bias) MULHI_ASM(a, b, rounding)
+#else
+#define MULHI(a, b, rounding, bias) ((int16_t)(((int32_t)(a) * (b) + (bias)) >> 8))
+#endif
+
+static inline __attribute__((always_inline)) int16_t mulhi_floor(int16_t a, uint8_t b)
+{
+    return MULHI(a, b, "", 0);
+}
+
+static inline __attribute__((always_inline)) int16_t mulhi_ceil(int16_t a, uint8_t b)
+{
+    return MULHI(a, b, "neg   r0\n\tadc   %A0, %B0\n\tadc   %B0, %B0\n\t", 255);
+}
+
 /* floor(num * 2^14 / den) for 0 <= num <= den < 2^23, den > 0: 14 restoring steps. */
 static inline __attribute__((always_inline)) uint16_t ratio_q14(u24_t num, u24_t den)
 {
@@ -79,7 +138,8 @@ static inline __attribute__((always_inline)) int16_t atan2_bam16(int32_t y, int3
     uint16_t quarter = TABLE_U16(atan_table, idx);
     if (idx < 64) {
         uint16_t step = TABLE_U16(atan_table, idx + 1) - quarter;
-        quarter += (uint16_t)(((uint32_t)step * (uint16_t)(t & 0xFFu) + 128u) >> 8);
+        /* step < 2^10: the 16 x 8 hardware product, not libgcc's 16 x 16 -> 32 call */
+        quarter += (uint16_t)((uint32_t)(mul_s16_u8((int16_t)step, (uint8_t)t) + 128) >> 8);
     }
     uint16_t a = (uint16_t)((quarter + 2u) >> 2); /* bam16, 0..8192 (45 deg) */
     if (steep) {
@@ -135,30 +195,6 @@ static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, u
 #endif
 }
 
-/* a * b for a signed 16-bit and b unsigned 8-bit: two hardware multiplies on the AVR. */
-static inline __attribute__((always_inline)) int32_t mul_s16_u8(int16_t a, uint8_t b)
-{
-#ifdef __AVR__
-    int32_t r;
-    __asm__("mul   %A1, %2\n\t"
-            "movw  %A0, r0\n\t"
-            "mulsu %B1, %2\n\t"
-            "mov   %C0, r1\n\t"
-            "mov   %D0, r1\n\t"
-            "lsl   %D0\n\t"
-            "sbc   %D0, %D0\n\t" /* the high product's sign, extended */
-            "add   %B0, r0\n\t"
-            "clr   __zero_reg__\n\t"
-            "adc   %C0, __zero_reg__\n\t"
-            "adc   %D0, __zero_reg__"
-            : "=&r"(r)
-            : "a"(a), "a"(b));
-    return r;
-#else
-    return (int32_t)a * b;
-#endif
-}
-
 /* a * b for a signed and b unsigned 16-bit, exact (the kernel's hardware multiply). */
 static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t b)
 {
@@ -170,6 +206,16 @@ static inline __attribute__((always_inline)) int32_t mul_su(int16_t a, uint16_t 
 int32_t bearing_mul_s16_u8(int16_t a, uint8_t b)
 {
     return mul_s16_u8(a, b);
+}
+
+int16_t bearing_mulhi_floor(int16_t a, uint8_t b)
+{
+    return mulhi_floor(a, b);
+}
+
+int16_t bearing_mulhi_ceil(int16_t a, uint8_t b)
+{
+    return mulhi_ceil(a, b);
 }
 
 int32_t bearing_mul_s16_u16(int16_t a, uint16_t b)
@@ -187,14 +233,14 @@ static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
 {
     int16_t p = (int16_t)(s[1] - s[5]); /* IR2 (45) against IR6 (-135) */
     int16_t q = (int16_t)(s[7] - s[3]); /* IR8 (-45) against IR4 (135) */
-    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + (int16_t)(mul_s16_u8((int16_t)(p + q), 181) >> 8));
-    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + (int16_t)(mul_s16_u8((int16_t)(p - q), 181) >> 8));
+    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + mulhi_floor((int16_t)(p + q), 181));
+    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + mulhi_floor((int16_t)(p - q), 181));
     int16_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y; /* |x|, |y| < 2^14 */
     /* |y| 256 < |x| 106 as |y| < ceil(|x| 106 / 256): 16-bit compares, one product at a time */
-    if (ay < (int16_t)((mul_s16_u8(ax, 106) + 255) >> 8)) {
+    if (ay < mulhi_ceil(ax, 106)) {
         return x < 0 ? 4 : 0;
     }
-    if (ax < (int16_t)((mul_s16_u8(ay, 106) + 255) >> 8)) {
+    if (ax < mulhi_ceil(ay, 106)) {
         return y < 0 ? 6 : 2;
     }
     if (y >= 0) {
@@ -373,11 +419,11 @@ static inline __attribute__((always_inline)) void range(const bearing_correction
     /* theta nodes 7.5 deg = 65536 / 48 bam16 apart: node units are bam16 x 48 / 256, i.e.
      * floor(3 bam16 / 16); -30 deg is 4 nodes below 0 */
     /* floor(3 a / 16) = floor(48 a / 256): one 16 x 8 product, its middle bytes */
-    int16_t a3_16 = (int16_t)(mul_s16_u8(out->angle, 48) >> 8);
+    int16_t a3_16 = mulhi_floor(out->angle, 48);
     node_t t = node_at((int16_t)(a3_16 + (4 << 8)), CORR_T_NODES - 1);
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
     int16_t h0 = k->h[l.i], h1 = k->h[l.i + 1]; /* 0..32767: the difference fits int16 */
-    int16_t h = l.f == 256 ? h1 : (int16_t)(h0 + (int16_t)(mul_s16_u8(h1 - h0, (uint8_t)l.f) >> 8));
+    int16_t h = l.f == 256 ? h1 : (int16_t)(h0 + mulhi_floor((int16_t)(h1 - h0), (uint8_t)l.f));
     int16_t g = lerp8(k->g[t.i], k->g[t.i + 1], t.f) >> 2;
     int16_t y = (int16_t)(uint16_t)((uint16_t)h + (uint16_t)g); /* may wrap above 32767 */
     if (y < 0) {
