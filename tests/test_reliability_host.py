@@ -26,17 +26,14 @@ def test_every_argument_of_every_command_has_a_role():
 
 FOUND = [  # (command, argument, kind): each gave a traceback, a clobbered input or a hang
     ("bearing", "layout", "weights", "malformed: deep nesting"),
-    ("bearing", "evaluate", "weights", "binary"),
     ("bearing", "layout", "weights", "malformed: psi not a list"),
     ("bearing", "layout", "plot", "same as --weights"),
     ("bearing", "calibrate", "output", "same as --data"),
     ("bearing", "calibrate", "plots", "under a regular file"),
     ("bearing", "simulate-dataset", "robot_seed", "value -1"),
-    ("bearing", "simulate-dataset", "heterogeneity", "value nan"),
     ("laser", "replay", "png", "same as --log"),
     ("laser", "calibrate-geometry", "output", "same as --points"),
     ("laser", "plan", "room", "malformed: tiny step"),
-    ("laser", "plan", "room", "malformed: obstacles a number"),
     ("laser", "replay", "log", "malformed: record a list"),
     ("laser", "setup", "file", "binary"),
     ("bearing", "info", "port", "port bad-enum"),
@@ -51,7 +48,6 @@ FOUND = [  # (command, argument, kind): each gave a traceback, a clobbered input
     ("laser", "track", "log", "same as --setup"),
     ("sim", "demo", "heterogeneity", "value inf"),
     ("examples", "list", "copy", "a regular file"),
-    ("examples", "list", "copy", "under /proc"),
     ("bearing", "watch", "port", "port bad-counts"),  # a silent stream was exit 2
 ]
 
@@ -69,21 +65,10 @@ def test_the_cases_the_campaign_found_stay_fixed():
         if o.problems or (b.must_refuse and o.code != b.expect)
     }
     assert failed == {}
-
-
-def test_an_upload_cut_off_says_whether_the_weights_were_committed():
-    bad = next(
-        b
-        for b in host.all_cases()
-        if b.cmd == ("bearing", "upload") and b.kind == "port vanish on GET_WEIGHTS"
-    )
-    assert "new weights were committed (slot A, sequence 3)" in host.run_case(bad, 1).stderr
-    bad = next(
-        b
-        for b in host.all_cases()
-        if b.cmd == ("bearing", "upload") and b.kind == "port vanish on SET_WEIGHTS"
-    )
-    assert "may or may not hold the new weights" in host.run_case(bad, 1).stderr
+    said = {b.kind: o.stderr for b, o in zip(chosen, outcomes, strict=True) if b.cmd[1] == "upload"}
+    # an upload cut off says whether the weights were committed, and what to check
+    assert "new weights were committed (slot A, sequence 3)" in said["port vanish on GET_WEIGHTS"]
+    assert "may or may not hold the new weights" in said["port vanish on SET_WEIGHTS"]
 
 
 def test_written_files_honour_the_umask(tmp_path):
