@@ -219,3 +219,24 @@ def test_sigkill_of_sim_board_stops_the_simulator_and_its_folder_is_removed(firm
     # machine, which may come first) removes the folder of an owner that is gone.
     remove_orphaned_folders()
     assert not folder.exists()
+
+
+@pytest.mark.avr
+def test_a_commit_the_cut_missed_is_read_back_though_the_next_request_reuses_its_seq(
+    firmware_build,
+):
+    """Found by power-cuts: a cut past the record's last byte never fires, the commit's reply
+    stayed in the pty, and a read-back PING with the same sequence number took it for its
+    own ("PING was answered with SET_WEIGHTS"). The reply is consumed before the read-back."""
+    from theodolite.dev.reliability import campaign_power_cuts as pc
+
+    seed = 4 * (pc.WRITE_POINTS - 1)  # a write cut after byte 44: past the 42-byte record
+    assert pc.cut_point(seed, span=1) == ("write", pc.WRITE_POINTS)
+    session = pc.Session()
+    try:
+        session.client._seq = pc.COMMIT_SEQ - 1  # the read-back's PING gets the commit's seq
+        failed, detail, cut, torn, _ = pc.run_cut(session, seed, set())
+    finally:
+        session.close()
+    assert not failed and not cut and not torn, detail
+    assert "new set" in detail

@@ -29,6 +29,7 @@ from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, cam
 from theodolite.errors import TheodoliteError
 from theodolite.protocol import messages
 from theodolite.protocol.mona_spec import PROTOCOL
+from theodolite.transport import TransportError
 
 FULL_CUTS = 1600  # 400 by byte write, 1,200 by cycle
 SMALL_CUTS = 6
@@ -37,7 +38,9 @@ BEYOND = 1.15  # cycle cuts reach this far past the commit's last byte (read-bac
 CYCLE_STRIDE = 7919  # a prime: seed * stride mod span visits distinct cycles
 NEVER = 10**15  # cycles: an anchor that records the first write and never fires
 CALIBRATION = Weights((0.5,) * 8, (1.5,) * 8, "rotating", 7)
-RESET_WAIT_S = 5.0
+RESET_WAIT_S = 10.0  # for the cut, or for the commit's reply on a loaded machine
+ANSWER_POLL_S = 0.02
+COMMIT_SEQ = 0xC3  # the commit frame's sequence number; its reply is consumed before read-back
 BOARD_KEY = "power-cuts"
 OTHER_SLOT = {"DEFAULTS": "SLOT_A", "SLOT_A": "SLOT_B", "SLOT_B": "SLOT_A"}
 
@@ -108,6 +111,34 @@ def cut_point(seed: int, span: int) -> tuple[str, int]:
     return "cycle", seed * CYCLE_STRIDE % max(1, round(span * BEYOND))
 
 
+def _commit_answered(s: Session) -> bool:
+    """Whether the commit's own reply arrived (it is consumed here, so that the read-back's
+    requests never take it for theirs)."""
+    try:
+        payload = s.client.transport.receive(ANSWER_POLL_S)
+    except TransportError:
+        return False
+    try:
+        return messages.decode(PROTOCOL, payload, "to_host").seq == COMMIT_SEQ
+    except messages.MessageError:
+        return False
+
+
+def _await_cut(s: Session, resets: int, how: str, at: int) -> None:
+    """Until the reset happened, or the commit answered and no cut can come any more (a write
+    cut: every byte is written; a cycle cut: its cycle has passed)."""
+    deadline = time.monotonic() + RESET_WAIT_S
+    answered = False
+    while time.monotonic() < deadline:
+        stats = s.board.stats()
+        if stats["resets"] > resets:
+            return
+        if answered and (how == "write" or stats["cycles"] > stats["anchor_cycle"] + at):
+            if s.board.stats()["resets"] == resets:
+                return
+        answered = answered or _commit_answered(s)
+
+
 def run_cut(s: Session, seed: int, points: set) -> tuple[bool, str, bool, bool, int]:
     """One cut: (failed, detail, the reset happened, torn, bytes written before it); adds the
     point it cut at to `points`."""
@@ -120,10 +151,8 @@ def run_cut(s: Session, seed: int, points: set) -> tuple[bool, str, bool, bool, 
         s.board.reset_after_eeprom_writes(at)
     else:
         s.board.reset_cycles_after_next_write(at)
-    s.client.transport.send(_commit_frame(new, seq=seed & 0xFF))
-    deadline = time.monotonic() + RESET_WAIT_S
-    while time.monotonic() < deadline and s.board.stats()["resets"] == before["resets"]:
-        time.sleep(0.01)
+    s.client.transport.send(_commit_frame(new, seq=COMMIT_SEQ))
+    _await_cut(s, before["resets"], how, at)
     s.board.cancel_resets()  # a cut past the commit's last byte never fires
     after = s.board.stats()
     cut = after["resets"] > before["resets"]
