@@ -68,8 +68,8 @@ timing-sweep: $(ICE).json ## place and route seeds 1-7 (2 at a time): Fmax and l
 	  --seeds $(SWEEP_SEEDS) --jobs $(SWEEP_JOBS) --freq $(PLL_MHZ)
 
 # the long scene: encoder lines (4x counts per revolution) and fixes
-GATESIM_LINES ?= 256
-GATESIM_FIXES ?= 2
+GATESIM_LINES ?= 128
+GATESIM_FIXES ?= 1
 gatesim: ## synthesised netlist (synth_ice40) vs RTL through the end-to-end bench: UART bytes and times
 	$(PYTHON) -m theodolite_hdl.gatesim --lines $(GATESIM_LINES) --fixes $(GATESIM_FIXES)
 

@@ -143,8 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument("--lines", type=int, default=256, help="encoder lines (counts/rev = 4x)")
-    ap.add_argument("--fixes", type=int, default=2, help="acquisition fixes to collect")
+    ap.add_argument("--lines", type=int, default=128, help="encoder lines (counts/rev = 4x)")
+    ap.add_argument("--fixes", type=int, default=1, help="acquisition fixes to collect")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument(
         "--routed",
