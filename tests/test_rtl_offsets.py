@@ -156,8 +156,10 @@ def test_the_reordering_moves_every_field(reordered):
         ("tb_cmd_decoder", "cmd_decoder.v", "test_cmd_decoder"),
     ],
 )
-def test_the_rtl_follows_a_reordered_definition(reordered, toplevel, source, module):
+def test_the_rtl_follows_a_reordered_definition(reordered, toplevel, source, module, monkeypatch):
     from theodolite_hdl.hdl_runner import run_bench
+
+    monkeypatch.syspath_prepend(str(REPO / "sim-hdl"))  # the benches' cocotb modules
 
     run_bench(
         toplevel,
