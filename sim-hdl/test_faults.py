@@ -15,3 +15,14 @@ def test_small_fault_scenarios_behave_as_documented():
     assert len(verdicts) == len(fs.SMALL)
     failed = [f"{v.name}: {v.detail}" for v in verdicts if not v.ok]
     assert not failed, failed
+
+
+@pytest.mark.hdl
+def test_serial_line_at_1e3_and_corrupted_commands_small():
+    """ccpu-link-hdl's small run: no forged frame, >= 99 % of intact frames, every corrupted
+    command refused and counted, the mode and mask untouched."""
+    from theodolite.dev.reliability.campaign_ccpu_link_hdl import run
+
+    result = run(1, "small")
+    assert result.cases == 1 and result.failures == 0, result.worst
+    assert result.figures["link_bad_fixes"] == 0
