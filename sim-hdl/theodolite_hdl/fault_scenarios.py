@@ -120,7 +120,7 @@ def scenarios() -> list[Scenario]:
     for name, out_revs in (("out-of-view-1rev", 1.0), ("out-of-view-4rev", 4.0)):
         on, off = TRACKING_BY, TRACKING_BY + out_revs
         f = {"kind": "out_of_view", "on_rev": on, "off_rev": off}
-        args = {"on": on, "off": off, "end": off + 5.0}
+        args = {"on": on, "off": off, "end": off + 8.0}
         out.append(Scenario(name, [f], "reacquire", mode="tracking", args=args))
     return out
 
@@ -233,18 +233,16 @@ def evaluate(sc: Scenario, r: dict, clean: dict) -> Verdict:
         raised = nohit[0] if nohit else None
         if raised is None or raised > RAISE_REVS:
             problems.append("no NO_HIT capture within two revolutions")
-        # re-acquired: the first fix after the return (the host's acquisition fix, when it had
-        # fallen back to acquisition); the first fix of tracking captures is reported with it
+        # re-acquired: the first fix of tracking captures after the return; the first fix of
+        # any kind (the host's acquisition fix, when it fell back to acquisition) beside it
         back = [f[0] - off for f in fixes if f[0] >= off]
         tracked = [f[0] - off for f in fixes if f[0] >= off and f[2]]
-        cleared = back[0] if back else None
+        cleared = tracked[0] if tracked else None
+        if back:
+            notes.append(f"first fix {back[0]:.2f} rev after the return")
         if cleared is None or cleared > REACQUIRE_REVS:
-            problems.append(f"no fix within {REACQUIRE_REVS:g} revolutions of the return")
-        if not tracked:
-            problems.append("tracking never resumed")
-        else:
-            notes.append(f"first tracking fix {tracked[0]:.2f} rev after the return")
-    detail = "; ".join(problems) or "; ".join(["as documented", *notes])
+            problems.append(f"no tracking fix within {REACQUIRE_REVS:g} revolutions of the return")
+    detail = "; ".join(problems + notes) if problems else "; ".join(["as documented", *notes])
     return Verdict(sc.name, not problems, raised, cleared, detail)
 
 
