@@ -10,6 +10,7 @@ from pathlib import Path
 
 from theodolite.bearing.plans import Plan
 from theodolite.bearing.weights import Weights
+from theodolite.cli import seed
 from theodolite.dev.demo import bearing, laser
 from theodolite.dev.demo.steps import Steps
 from theodolite.errors import TheodoliteError
@@ -40,7 +41,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-laser", action="store_true", help="skip the CCPU steps")
     p.add_argument("--no-bearing", action="store_true", help="skip the Mona steps")
-    p.add_argument("--robot-seed", type=int, default=1, help="the simulated robot")
+    p.add_argument("--robot-seed", type=seed, default=1, help="the simulated robot")
     p.add_argument(
         "--heterogeneity", type=float, default=1.0, help="robot spread (1: the paper's scale)"
     )
