@@ -3,7 +3,7 @@
 # bench package, both in editable mode (the dev layer finds the checkout through them).
 # Idempotent: when everything is in place it changes nothing and says so.
 set -euo pipefail
-cd "$(dirname "$0")/.."
+cd -P "$(dirname "$0")/.."  # physical: a symlinked copy of the checkout must not become the editable install
 
 DEB_PACKAGES=(gcc-avr avr-libc avrdude simavr libsimavr-dev libelf-dev pkg-config
               iverilog verilator yosys nextpnr-ice40 fpga-icestorm clang-format make gcc
