@@ -624,9 +624,9 @@ def _register_simulate(subparsers) -> None:
             "loop; then the UART bytes go through --estimator (the pose solver by default, "
             "with the scene's orientation as a calibrated mount knows it) and it prints the "
             "estimated positions, their error against the receiver's centroid beside Eq. 5.3's, "
-            "revolutions per fix and frame/CRC counts. Under Icarus a tracking fix takes about 10 s of wall "
-            "time; --simulator verilator is about ten times faster after a one-off build of "
-            "about a minute, and gives the same bytes."
+            "revolutions per fix and frame/CRC counts. Under Icarus a tracking fix takes about "
+            "10 s of wall time; --simulator verilator is about ten times faster after a one-off "
+            "build of about a minute, and gives the same bytes."
         ),
     )
     p.add_argument(

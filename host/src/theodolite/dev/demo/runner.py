@@ -66,7 +66,10 @@ def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
         bcfg.plan = Plan("quick", (-30.0, 0.0, 30.0), (5.0, 10.0, 15.0, 20.0), 2, "quick plan")
         bcfg.heldout = Plan("quick held-out", (-30.0, 0.0, 30.0), (7.5, 17.5), 1, "quick")
         bcfg.range_plan = Plan(
-            "quick range", (-30.0, -15.0, 0.0, 15.0, 30.0), (5.0, 8.0, 11.0, 14.0, 17.0, 20.0), 1,
+            "quick range",
+            (-30.0, -15.0, 0.0, 15.0, 30.0),
+            (5.0, 8.0, 11.0, 14.0, 17.0, 20.0),
+            1,
             "quick range plan",
         )
         bcfg.range_heldout = Plan("quick between", (-22.5, 7.5), (6.5, 12.5), 1, "quick")
