@@ -16,7 +16,7 @@
 #define MARK_FIXED 1u
 #define MARK_FLOAT 2u
 #define MARK_NAIVE 3u
-#define MARK_EMPTY 4u /* two back-to-back marks: the runner subtracts this overhead */
+#define MARK_EMPTY 4u     /* two back-to-back marks: the runner subtracts this overhead */
 #define MARK_CORRECTED 6u /* front window, then range and bearing correction */
 
 static const float psi_deg[BEARING_SENSORS] = {0, 45, 90, 135, 180, -135, -90, -45};

@@ -39,13 +39,13 @@ typedef struct {
 } bearing_model_t;
 
 typedef struct {
-    int16_t angle;     /* bam16: 65536 = 360 deg, 0 = IR1, clockwise (towards IR2) positive */
-    uint16_t signal;   /* sum of the five window intensities, counts */
-    uint8_t status;    /* mona_bearing_status_t */
-    uint8_t active;    /* sensors (of 8) at or above BEARING_THRESHOLD */
-    uint8_t saturated; /* bit i: sensor i saturated (passed through from sampling) */
-    uint8_t centre;    /* 0-based sensor at the window centre (0 for the front window) */
-    uint16_t range;    /* 0.1 mm, 0 with range_status NONE */
+    int16_t angle;        /* bam16: 65536 = 360 deg, 0 = IR1, clockwise (towards IR2) positive */
+    uint16_t signal;      /* sum of the five window intensities, counts */
+    uint8_t status;       /* mona_bearing_status_t */
+    uint8_t active;       /* sensors (of 8) at or above BEARING_THRESHOLD */
+    uint8_t saturated;    /* bit i: sensor i saturated (passed through from sampling) */
+    uint8_t centre;       /* 0-based sensor at the window centre (0 for the front window) */
+    uint16_t range;       /* 0.1 mm, 0 with range_status NONE */
     uint8_t range_status; /* mona_range_status_t */
 } bearing_result_t;
 

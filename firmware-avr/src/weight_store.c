@@ -2,7 +2,6 @@
 
 #include <string.h>
 
-
 #include "crc16.h"
 #include "framing_defs.h"
 
@@ -51,7 +50,8 @@ static void read_record(const ee_ops_t *ee, uint16_t slot, uint8_t *rec, uint8_t
 static uint8_t decode_record(const uint8_t *rec, store_state_t *st)
 {
     if (get16(rec) != STORE_MAGIC || rec[OFF_LAYOUT] != STORE_LAYOUT ||
-        get16(rec + OFF_CRC) != record_crc(rec, STORE_RECORD_BYTES) || rec[OFF_WINDOW] > MONA_WINDOW_ROTATING) {
+        get16(rec + OFF_CRC) != record_crc(rec, STORE_RECORD_BYTES) ||
+        rec[OFF_WINDOW] > MONA_WINDOW_ROTATING) {
         return 0;
     }
     for (uint8_t i = 0; i < BEARING_SENSORS; i++) {

@@ -58,7 +58,8 @@ static void draw_weights(bearing_weights_t *w, uint8_t set)
     for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
         uint16_t r = rnd();
         w->eta[i] = set & 2u ? (uint16_t)(r % 32769u) : (uint16_t)(8192u + (r & 0x3FFFu));
-        w->lambda[i] = set & 2u ? (uint16_t)(rnd() % 32769u) : (uint16_t)(12288u + (rnd() & 0x1FFFu));
+        w->lambda[i] =
+            set & 2u ? (uint16_t)(rnd() % 32769u) : (uint16_t)(12288u + (rnd() & 0x1FFFu));
     }
     w->window = set & 1u;
     put('W');
@@ -78,7 +79,8 @@ static void draw_correction(bearing_correction_t *k, uint8_t set)
     uint8_t wild = (set & 4u) != 0;
     bearing_correction_default(k);
     for (uint8_t i = 0; i < CORR_L_NODES; i++) {
-        k->h[i] = wild ? (int16_t)(rnd() & 0x7FFFu) : (int16_t)(26000 - 1000 * i + (int16_t)(rnd() & 0x3FFu) - 512);
+        k->h[i] = wild ? (int16_t)(rnd() & 0x7FFFu)
+                       : (int16_t)(26000 - 1000 * i + (int16_t)(rnd() & 0x3FFu) - 512);
     }
     for (uint8_t i = 0; i < CORR_T_NODES; i++) {
         k->g[i] = wild ? (int8_t)rnd() : (int8_t)((int16_t)(rnd() & 0x3Fu) - 32);

@@ -3,7 +3,8 @@
  * slots, the newest valid slot wins (with sequence wrap-around), a corrupted slot is ignored,
  * and a power loss after every possible number of byte writes of a commit leaves exactly the
  * old or the new weights; the same for the correction record, and an image from before the
- * correction boots with its weights and the correction off. Prints "ok N checks" or the failures; exits 1 on failure.
+ * correction boots with its weights and the correction off. Prints "ok N checks" or the failures;
+ * exits 1 on failure.
  */
 #include <stdio.h>
 #include <string.h>
