@@ -28,6 +28,7 @@ QUICK = [
     "slip_rx:prove",
     "status_regs:prove",
     "cmd_decoder:prove",
+    "frame_writer:prove",
 ]
 
 

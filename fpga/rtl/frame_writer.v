@@ -392,6 +392,113 @@ module frame_writer #(
         shift_reg <= chain_shift_next;
     end
 
+`ifdef FORMAL
+    // The state is one-hot; every register that shadows another equals it on every clock: the
+    // slot counters, the CAP_DATA read-ahead (data_ahead_reg, shift_ahead_reg, shift_reg are
+    // CAP_DATA of the slot two, one and zero ahead), the registered last-slot compares and
+    // flast_reg, first_reg (the type byte), the STATUS word selects and the write port (the
+    // state a clock ago). Frame level: no write while the queue is full; a frame's bytes go to
+    // addresses 0, 1, 2 ... in turn, the first is its type byte, the commit comes with its last
+    // byte and its length; a CAPTURE's padding nibbles are zero. Reset may come on any clock.
+    // The queue's full flag rises only the clock after a commit (frame_queue's thermometer).
+    reg f_past_valid = 1'b0;
+    always @(posedge clk) f_past_valid <= 1'b1;
+    always @(*) if (!f_past_valid) assume (rst);
+    reg f_rst_q = 1'b1;
+    reg f_full_q = 1'b0;
+    reg f_commit_q = 1'b0;
+    always @(posedge clk) begin
+        f_rst_q <= rst;
+        f_full_q <= queue_full;
+        f_commit_q <= wr_commit_q;
+    end
+    always @(*) if (queue_full && !f_full_q) assume (f_commit_q);
+
+    wire [7:0] f_slot = {fidx_reg, half_reg};
+    // the state and the write port a clock ago
+    reg       f_status_q = 1'b0;
+    reg       f_capture_q = 1'b0;
+    reg [6:0] f_fidx_q = 7'd0;
+    reg       f_half_q = 1'b0;
+    reg       f_flast_q = 1'b0;
+    always @(posedge clk) begin
+        f_status_q <= in_status;
+        f_capture_q <= in_capture;
+        f_fidx_q <= fidx_reg;
+        f_half_q <= half_reg;
+        f_flast_q <= flast_reg;
+    end
+    // the next address of this frame (0 after a commit or a reset)
+    reg [6:0] f_next_addr = 7'd0;
+    always @(posedge clk) begin
+        if (f_rst_q || wr_commit) f_next_addr <= 7'd0;
+        else if (wr_en) f_next_addr <= wr_addr + 7'd1;
+    end
+
+    always @(*) if (f_past_valid) begin
+        assert (state_reg == IDLE || state_reg == STATUS || state_reg == CAPTURE);
+        // the decisions: at most one, each from idle with the counters at the frame's start
+        assert (go_cap_reg + go_drop_reg + go_stat_reg <= 1);
+        if (go_cap_reg || go_drop_reg || go_stat_reg) begin
+            assert (idle && !flast_reg && !wr_commit_q);
+            assert (fidx_reg == 7'd0 && slot_ahead_reg == 8'd2);
+        end
+        if (go_cap_reg || go_stat_reg) assert (!queue_full);
+        if (idle) assert (!flast_reg);
+        if (wr_commit_q) assert (idle);
+        if (!in_capture) assert (!shift_reg);
+        if (in_capture) begin
+            assert (f_slot <= CAP_LAST);
+            assert (slot_ahead_reg == f_slot + 8'd3);
+            assert (data_ahead_reg == CAP_DATA[f_slot + 8'd2]);
+            assert (shift_ahead_reg == CAP_DATA[f_slot + 8'd1]);
+            assert (shift_reg == CAP_DATA[f_slot]);
+            assert (cap_last_reg == (f_slot == CAP_LAST - 8'd1));
+            assert (flast_reg == (f_slot == CAP_LAST));
+            assert (first_reg == (fidx_reg == 7'd0));
+            if (half_reg && !CAP_DATA[{fidx_reg, 1'b0}]) assert (lo_reg == 4'd0);
+            assert (!queue_full);
+        end
+        if (in_status) begin
+            assert (fidx_reg <= STAT_BYTES[6:0]);
+            assert (stat_last_reg == (fidx_reg == STAT_BYTES[6:0] - 7'd1));
+            assert (flast_reg == (fidx_reg == STAT_BYTES[6:0]));
+            assert (first_reg == (fidx_reg == 7'd0));
+            assert (shifting_reg == (fidx_reg[1:0] != 2'd0));
+            assert (word_sel_reg == 8'd1 << ((fidx_reg + 7'd1) >> 2));
+            assert (load_sel_reg == ((fidx_reg[1:0] == 2'd0) ? 8'd1 << (fidx_reg >> 2) : 8'd0));
+            assert (!queue_full);
+        end
+        // the write port is the state a clock ago
+        assert (wr_commit_q == f_flast_q);
+        assert (wr_en_q == (f_status_q || (f_capture_q && f_half_q)));
+        if (wr_en_q) assert (wr_addr_q == f_fidx_q);
+        if (wr_en_q) assert (wr_len_q == (f_capture_q ? CAP_BYTES[6:0] + 7'd1
+                                                     : STAT_BYTES[6:0] + 7'd1));
+        // frames whole: the next address follows the slot (a frame never starts within two
+        // clocks of a reset)
+        if (!idle || go_cap_reg || go_stat_reg) assert (!f_rst_q);
+        if (idle && !wr_en && !f_rst_q) assert (f_next_addr == 7'd0);
+        if (in_status) assert (f_next_addr == (fidx_reg == 7'd0 ? 7'd0 : fidx_reg - 7'd1));
+        if (in_capture)
+            assert (f_next_addr == (half_reg || fidx_reg == 7'd0 ? fidx_reg : fidx_reg - 7'd1));
+        // frames whole
+        if (wr_en) assert (!queue_full);
+        if (wr_en && !f_rst_q) assert (wr_addr == f_next_addr);
+        if (wr_commit) assert (wr_en && wr_addr + 7'd1 == wr_len);
+        if (wr_commit) assert (wr_len == CAP_BYTES[6:0] + 7'd1 || wr_len == STAT_BYTES[6:0] + 7'd1);
+        if (wr_en && wr_addr == 7'd0)
+            assert (wr_data == (wr_len == CAP_BYTES[6:0] + 7'd1 ? CCPU_CAPTURE_TYPE
+                                                               : CCPU_STATUS_TYPE));
+        if (wr_en && wr_addr != 7'd0 && wr_len == CAP_BYTES[6:0] + 7'd1) begin
+            if (!CAP_DATA[{wr_addr, 1'b0}]) assert (wr_data[3:0] == 4'd0);
+            if (!CAP_DATA[{wr_addr, 1'b1}]) assert (wr_data[7:4] == 4'd0);
+        end
+    end
+    always @(*) cover (f_past_valid && wr_commit && wr_len == CAP_BYTES[6:0] + 7'd1);
+    always @(*) cover (f_past_valid && wr_commit && wr_len == STAT_BYTES[6:0] + 7'd1);
+`endif
+
 endmodule
 
 `default_nettype wire
