@@ -29,6 +29,7 @@ QUICK = [
     "status_regs:prove",
     "cmd_decoder:prove",
     "frame_writer:prove",
+    "slip_tx:prove",
 ]
 
 

@@ -205,6 +205,88 @@ module slip_tx (
             if (f_in_n - 8'd1 == f_k) assert (byte_reg == f_k_byte);
         end
     end
+    // k-induction's lemmas. The byte on offer (out_valid, not yet taken) obeys what a taken
+    // byte must, so the UART may hold it back any number of clocks; the decoder's state once
+    // it is taken (f_eff_*) is tied to the state, the byte's kind, the stuffing flags and the
+    // CRC: each state has one place in the frame. Frames are at most F_MAX payload bytes (the
+    // CCPU's longest is 72), so the counts never wrap.
+    localparam [7:0] F_MAX = 8'd200;
+    always @(*) if (f_take && f_in_n == F_MAX - 8'd1) assume (in_last);
+    wire       f_pend = out_valid && f_past_valid;
+    wire       f_pdec = f_pend && ((f_rx == F_IN && out_data != SLIP_END && out_data != SLIP_ESC)
+                                   || f_rx == F_ESC);
+    reg [1:0]  f_eff_rx;
+    reg [7:0]  f_eff_n;
+    always @(*) begin
+        f_eff_rx = f_rx;
+        f_eff_n = f_out_n;
+        if (f_pend)
+            case (f_rx)
+                F_OUT: begin
+                    f_eff_rx = F_IN;
+                    f_eff_n = 8'd0;
+                end
+                F_IN: if (out_data == SLIP_END) f_eff_rx = F_OUT;
+                      else if (out_data == SLIP_ESC) f_eff_rx = F_ESC;
+                default: f_eff_rx = F_IN;
+            endcase
+        if (f_pdec) f_eff_n = f_out_n + 8'd1;
+    end
+    wire f_special = (byte_reg == SLIP_END) || (byte_reg == SLIP_ESC);
+    always @(*) if (f_past_valid) begin
+        assert (f_rx != 2'd3);
+        assert (kind_reg != K_DATA || !f_in_last || !f_stuffing);
+        assert (f_in_n <= F_MAX && (f_in_n != F_MAX || f_in_last));
+        if (f_pend && f_rx == F_OUT) assert (out_data == SLIP_END);
+        if (f_pend && f_rx == F_ESC) assert (out_data == SLIP_ESC_END || out_data == SLIP_ESC_ESC);
+        if (f_pend && f_rx == F_IN && out_data == SLIP_END)
+            assert (f_in_last && f_out_n == f_in_n + 8'd2);
+        if (f_pdec) begin
+            if (f_out_n == f_k && f_k < f_in_n) assert (f_byte == f_k_byte);
+            if (f_in_last && f_out_n == f_in_n) assert (f_byte == f_crc_want[15:8]);
+            if (f_in_last && f_out_n == f_in_n + 8'd1) assert (f_byte == f_crc_want[7:0]);
+        end
+        if (f_last_in) assert (state_reg == S_CHECK && kind_reg == K_LAST);
+        if (f_in_last && !f_last_in) assert (crc_reg == f_crc_want);
+        if (state_reg == S_STUFF || state_reg == S_ESC)
+            assert (special_reg == f_special && is_end_reg == (byte_reg == SLIP_END));
+        if (state_reg == S_ESC) assert (f_special);
+        case (state_reg)
+            S_IDLE: begin
+                assert (f_eff_rx == F_OUT);
+                if (!f_pend) assert (f_in_n == 8'd0 && !f_in_last);
+            end
+            S_TAKE: begin
+                assert (f_eff_rx == F_IN && f_eff_n == f_in_n && !f_in_last);
+            end
+            S_CHECK, S_STUFF, S_ESC: begin
+                assert (f_eff_rx == (state_reg == S_ESC ? F_ESC : F_IN));
+                case (kind_reg)
+                    K_DATA, K_LAST: begin
+                        assert (f_eff_n + 8'd1 == f_in_n);
+                    end
+                    K_CRC_HI: begin
+                        assert (f_in_last && f_eff_n == f_in_n && byte_reg == f_crc_want[15:8]);
+                    end
+                    default: begin
+                        assert (f_in_last && f_eff_n == f_in_n + 8'd1
+                                && byte_reg == f_crc_want[7:0]);
+                    end
+                endcase
+            end
+            S_CRC_HI: begin
+                assert (f_eff_rx == F_IN && f_in_last && kind_reg == K_LAST && f_eff_n == f_in_n);
+            end
+            S_CRC_LO: begin
+                assert (f_eff_rx == F_IN && f_in_last && kind_reg == K_CRC_HI
+                        && f_eff_n == f_in_n + 8'd1);
+            end
+            default: begin
+                assert (f_eff_rx == F_IN && f_in_last && kind_reg == K_CRC_LO
+                        && f_eff_n == f_in_n + 8'd2);
+            end
+        endcase
+    end
     // the UART's handshake: a byte on offer stays until it is taken
     always @(posedge clk) if (f_past_valid && !$past(rst) && $past(out_valid && !out_ready))
         assert (out_valid && out_data == $past(out_data));
