@@ -495,6 +495,59 @@ module frame_writer #(
             if (!CAP_DATA[{wr_addr, 1'b1}]) assert (wr_data[7:4] == 4'd0);
         end
     end
+    // A CAPTURE's header fields, as they were while idle (held from frame_start on), land in
+    // their bytes. The lemmas: after the slots before s, PREFIX[s] nibbles have left the
+    // chain, and hdr_reg's low nibbles are the snapshot's rest (f_hdr, loaded as hdr_reg is).
+    localparam integer HDR_N = HDR_W / 4;
+    function automatic [8*256-1:0] f_prefix_table(input integer unused);
+        integer fs;
+        integer fn;
+        begin
+            f_prefix_table = {8*256{1'b0}};
+            fn = 0;
+            for (fs = 0; fs < 256; fs = fs + 1) begin
+                f_prefix_table[8*fs +: 8] = fn[7:0];
+                fn = fn + CAP_DATA[fs];
+            end
+        end
+    endfunction
+    localparam [8*256-1:0] PREFIX = f_prefix_table(0);
+    wire [7:0] f_shifts = PREFIX[8*f_slot +: 8];
+    wire [7:0] f_lo_shifts = PREFIX[8*{fidx_reg, 1'b0} +: 8];
+    reg [HDR_W-1:0] f_hdr = {HDR_W{1'b0}};
+    reg [3:0]       f_laser = 4'd0;
+    reg [7:0]       f_flags = 8'd0;
+    reg [W-1:0]     f_rev = {W{1'b0}};
+    reg [W-1:0]     f_start = {W{1'b0}};
+    always @(posedge clk) if (idle) begin
+        f_hdr <= hdr_load;
+        f_laser <= laser_nibble;
+        f_flags <= flags;
+        f_rev <= rev_count;
+        f_start <= start_count;
+    end
+    wire [HDR_W-1:0] f_ones = {HDR_W{1'b1}};
+    wire [6:0] f_rev_at = 7'd1 + CCPU_CAPTURE_REV_COUNT_OFFSET[6:0];
+    wire [6:0] f_start_at = 7'd1 + CCPU_CAPTURE_START_COUNT_OFFSET[6:0];
+    wire       f_cap_byte = f_past_valid && wr_en && wr_len == CAP_BYTES[6:0] + 7'd1;
+    always @(*) if (f_past_valid) begin
+        assert (f_hdr[4*POS_LASER +: LASER_BITS] == f_laser);
+        assert (f_hdr[4*POS_FLAGS +: FLAGS_BITS] == f_flags);
+        assert (f_hdr[4*POS_REV_COUNT +: W] == f_rev);
+        assert (f_hdr[4*POS_START_COUNT +: W] == f_start);
+        if (in_capture && f_shifts < HDR_N)
+            assert (((hdr_reg ^ (f_hdr >> (4 * f_shifts))) & (f_ones >> (4 * f_shifts))) == 0);
+        if (in_capture && half_reg && CAP_DATA[{fidx_reg, 1'b0}] && f_lo_shifts < HDR_N)
+            assert (lo_reg == f_hdr[4 * f_lo_shifts +: 4]);
+        if (f_cap_byte && wr_addr == 7'd1 + CCPU_CAPTURE_LASER_OFFSET[6:0])
+            assert (wr_data == {4'd0, f_laser});
+        if (f_cap_byte && wr_addr == 7'd1 + CCPU_CAPTURE_FLAGS_OFFSET[6:0])
+            assert (wr_data == f_flags);
+        if (f_cap_byte && wr_addr >= f_rev_at && wr_addr < f_rev_at + W / 8)
+            assert (wr_data == f_rev[8 * (wr_addr - f_rev_at) +: 8]);
+        if (f_cap_byte && wr_addr >= f_start_at && wr_addr < f_start_at + W / 8)
+            assert (wr_data == f_start[8 * (wr_addr - f_start_at) +: 8]);
+    end
     always @(*) cover (f_past_valid && wr_commit && wr_len == CAP_BYTES[6:0] + 7'd1);
     always @(*) cover (f_past_valid && wr_commit && wr_len == STAT_BYTES[6:0] + 7'd1);
 `endif
