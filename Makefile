@@ -13,7 +13,7 @@ deps: ## install Debian packages and .venv (idempotent)
 	@scripts/deps.sh
 
 test: deps ## run every test layer except slow campaigns (one pytest run)
-	@$(PY) -m pytest -m "$(PYTEST_MARKERS)"; rc=$$?; \
+	@$(PY) -m pytest -m "$(PYTEST_MARKERS)" --durations=25; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "error: pytest collected no tests" >&2; exit 1; fi; exit $$rc
 
 test-all: ## run every test, slow campaigns included
