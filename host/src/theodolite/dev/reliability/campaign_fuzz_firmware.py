@@ -273,10 +273,4 @@ def task(seeds: list[int]) -> CampaignResult:
 @campaign("fuzz-firmware", number=1, title="protocol fuzzing of the firmware ELF in simavr")
 def run(seed: int, scale: Scale) -> CampaignResult:
     seeds = CampaignResult.case_seeds(seed, scale, full=FULL_BURSTS, small=SMALL_BURSTS)
-    count = workers.WORKERS if scale == "full" else 1
-    result = workers.run(task, seeds, "fuzz bursts", workers=count)
-    totals: dict[str, int] = {}
-    for k, v in result.rows:
-        totals[k] = totals.get(k, 0) + int(v)
-    result.rows = [(k, f"{v:,}") for k, v in totals.items()]
-    return result
+    return workers.run_counted(task, seeds, "fuzz bursts", scale)

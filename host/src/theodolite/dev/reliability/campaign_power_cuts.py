@@ -211,10 +211,4 @@ def task(seeds: list[int]) -> CampaignResult:
 @campaign("power-cuts", number=2, title="power cuts during a SET_WEIGHTS commit in simavr")
 def run(seed: int, scale: Scale) -> CampaignResult:
     seeds = CampaignResult.case_seeds(seed, scale, full=FULL_CUTS, small=SMALL_CUTS)
-    count = workers.WORKERS if scale == "full" else 1
-    result = workers.run(task, seeds, "power cuts", workers=count)
-    totals: dict[str, int] = {}
-    for k, v in result.rows:
-        totals[k] = totals.get(k, 0) + int(v)
-    result.rows = [(k, f"{v:,}") for k, v in totals.items()]
-    return result
+    return workers.run_counted(task, seeds, "power cuts", scale)

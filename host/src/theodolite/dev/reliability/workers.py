@@ -14,7 +14,7 @@ from multiprocessing import util
 from typing import Any
 
 from theodolite import progress
-from theodolite.dev.reliability.registry import CampaignResult
+from theodolite.dev.reliability.registry import CampaignResult, Scale
 
 WORKERS = 2  # the machine's cores: one board (and its simavr process) per core
 CHUNKS_PER_WORKER = 8  # progress granularity
@@ -71,4 +71,16 @@ def run(
             done += futures[future]
             if bar:
                 bar(done, len(seeds))
+    return result
+
+
+def run_counted(
+    task: Callable[[list[int]], CampaignResult], seeds: Sequence[int], label: str, scale: Scale
+) -> CampaignResult:
+    """`run` on every worker in a full run (one otherwise), with each chunk's count rows summed."""
+    result = run(task, seeds, label, workers=WORKERS if scale == "full" else 1)
+    totals: dict[str, int] = {}
+    for name, count in result.rows:
+        totals[name] = totals.get(name, 0) + int(count)
+    result.rows = [(name, f"{count:,}") for name, count in totals.items()]
     return result
