@@ -63,10 +63,13 @@ def never_reading(rng: random.Random) -> str:
         stalled.connect(server.address)
         if not _wait(lambda: server.client_count == 1):
             return "client not accepted"
-        lines = rng.randrange(5_000, 20_000)
+        # at least a random count, then on until the kernel's socket buffers (megabytes on
+        # loopback) are full and a drop must come; 1M lines is far past any buffer
+        lines, least = 0, rng.randrange(5_000, 20_000)
         start = time.monotonic()
-        for _ in range(lines):
+        while lines < least or (server.dropped_lines == 0 and lines < 1_000_000):
             server.publish(LINE)
+            lines += 1
         took = time.monotonic() - start
         queued = server.queued_lines()
         ok = _reads_a_line(server)
