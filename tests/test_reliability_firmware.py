@@ -46,7 +46,64 @@ def test_every_valid_request_drawn_from_the_definition_decodes_and_is_expected_t
         decoded = messages.decode(PROTOCOL, payload, "to_device")
         seen.add(decoded.name)
         assert mf.expect(payload, streaming=False).name == decoded.name
-    assert seen == set(mf.MODELLED) & {m.name for m in mf.ALL_REQUESTS}
+    assert seen == {m.name for m in mf.REQUESTS}
+    assert set(mf.COMMITS) <= seen
+
+
+def _set_correction(flags=3, gain=16384, h=(100,) * 9, g=(0,) * 9, c=(0,) * 45):
+    return messages.encode(
+        PROTOCOL,
+        "SET_CORRECTION",
+        "to_device",
+        9,
+        flags=flags,
+        emitter_gain=gain,
+        range_h=h,
+        gain_g=g,
+        bearing_c=c,
+    )
+
+
+@pytest.mark.host
+@pytest.mark.parametrize(
+    ("payload", "commits"),
+    [
+        (_set_correction(), True),
+        (_set_correction(flags=0, gain=1, h=(0,) * 9), True),  # the firmware's lower ends
+        (_set_correction(flags=1, gain=0xFFFF, h=(32767,) * 9, g=(-128,) * 9), True),
+        (_set_correction(flags=2), False),  # the bearing correction needs the range model
+        (_set_correction(flags=4), False),
+        (_set_correction(gain=0), False),
+        (_set_correction(h=(5,) * 8 + (-1,)), False),
+    ],
+)
+def test_the_model_refuses_a_correction_as_the_firmware_documents(payload, commits):
+    e = mf.expect(payload, streaming=False)
+    if commits:
+        assert (e.name, e.commits) == ("SET_CORRECTION", True)
+    else:
+        assert (e.name, e.code, e.request_type, e.commits) == (
+            "ERROR",
+            ERR["OUT_OF_RANGE"],
+            0x0A,
+            False,
+        )
+    assert mf.expect(payload, streaming=True).code == ERR["BUSY"]
+
+
+@pytest.mark.host
+def test_set_correction_fuzz_frames_cover_valid_refused_and_every_checked_field():
+    rng = random.Random(8)
+    corr_type = messages.wire_type(PROTOCOL, "SET_CORRECTION", "to_device")
+    valid = [mf.commit_request(rng) for _ in range(200)]
+    valid = [p for p in valid if p[0] == corr_type]
+    assert len(valid) > 50 and all(mf.expect(p, False).commits for p in valid)
+    bad = [b for b in (mf.bad_field_request(rng) for _ in range(3000)) if b[0] == corr_type]
+    fields = [messages.decode(PROTOCOL, b, "to_device").fields for b in bad]
+    assert sum(not mf.expect(b, False).commits for b in bad) > 0.8 * len(bad)
+    assert any(f["flags"] not in mf.CORR_FLAGS_OK for f in fields)
+    assert any(f["emitter_gain"] == 0 for f in fields)
+    assert any(min(f["range_h"]) < 0 and f["flags"] in mf.CORR_FLAGS_OK for f in fields)
 
 
 @pytest.mark.host
@@ -240,3 +297,36 @@ def test_a_commit_the_cut_missed_is_read_back_though_the_next_request_reuses_its
         session.close()
     assert not failed and not cut and not torn, detail
     assert "new set" in detail
+
+
+@pytest.mark.avr
+def test_corrections_write_only_when_valid_and_only_their_slots(firmware_build):
+    """Campaign 1's EEPROM rule for SET_CORRECTION: refused ones (flags, gain, H) leave the
+    file byte-identical; a valid one changes bytes of the correction slots only; and the
+    check itself flags a change outside the committed request's slots."""
+    from theodolite.dev.reliability import campaign_fuzz_firmware as fz
+
+    session = fz.Session()
+    try:
+        before = session.eeprom_bytes
+        refused = [_set_correction(flags=2), _set_correction(gain=0), _set_correction(h=(-1,) * 9)]
+        burst = fz.Burst(paced=True, items=[("bad-field", encode_frame(p)) for p in refused])
+        fz.run_burst(session, burst)
+        assert not burst.problems and not burst.commits
+        assert session.eeprom_bytes == before
+        get = messages.encode(PROTOCOL, "GET_CORRECTION", "to_device", 11)
+        burst = fz.Burst(paced=True, items=[("valid", encode_frame(_set_correction()))] * 2)
+        burst.items.append(("valid", encode_frame(get)))
+        fz.run_burst(session, burst)
+        assert not burst.problems and burst.commits == {"SET_CORRECTION"}
+        changed = {
+            i for i, (a, b) in enumerate(zip(before, session.eeprom_bytes, strict=True)) if a != b
+        }
+        assert changed and changed <= set(range(0x080, 0x080 + 82)) | set(range(0x100, 0x100 + 82))
+        # The same valid commit again, as if the weights' slot A had held other bytes before.
+        session.eeprom_bytes = b"\x00" + session.eeprom_bytes[1:]
+        burst = fz.Burst(paced=True, items=[("valid", encode_frame(_set_correction()))])
+        fz.run_burst(session, burst)
+        assert [what for what, _ in burst.problems] == ["EEPROM changed"]
+    finally:
+        session.close()

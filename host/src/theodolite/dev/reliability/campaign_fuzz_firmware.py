@@ -12,20 +12,22 @@ One case is one burst of about FRAMES_PER_BURST frames, drawn from random.Random
 
 Every burst ends with STREAM 0 and PING (the sentinel), which must be answered; then the
 board's own counters must show no start at the reset vector that was not asked for (no
-watchdog reset, no jump to 0), and the EEPROM file must hash the same unless the burst held a
-valid, in-range SET_WEIGHTS (or a request the model does not know the rules of).
+watchdog reset, no jump to 0), and the EEPROM file must be byte-identical to what it was
+before the burst unless the burst held a valid, in-range SET_WEIGHTS or SET_CORRECTION; and
+then only that request's record slots may differ.
 """
 
 from __future__ import annotations
 
-import hashlib
 import random
 import tempfile
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from theodolite.bearing import eeprom_image as ee
 from theodolite.dev.reliability import mona_frames as mf
 from theodolite.dev.reliability import workers
 from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, campaign
@@ -40,7 +42,12 @@ FRAMES_PER_BURST = 50
 PROBLEMS = ("crash", "hang", "unrequested reset", "EEPROM changed", "wrong reply")
 FULL_BURSTS = 1400  # ~78 frames a burst: over 100,000 frames
 SMALL_BURSTS = 6
-COMMIT_SHARE = 0.01  # of paced items: a valid SET_WEIGHTS (each commit is ~150 ms of AVR time)
+COMMIT_SHARE = 0.004  # of paced items: a valid SET_WEIGHTS or SET_CORRECTION (~150 ms each)
+# The EEPROM bytes each committing request may write: its record's two slots.
+SLOTS = {
+    "SET_WEIGHTS": [range(at, at + ee.RECORD_BYTES) for at in ee.SLOTS.values()],
+    "SET_CORRECTION": [range(at, at + ee.CORR_RECORD_BYTES) for at in ee.CORR_SLOTS.values()],
+}
 REPLY_TIMEOUT_S = 5.0  # one paced item's replies, on a loaded machine
 SENTINEL_TRIES = 3
 LINE_BYTES_PER_S = 11520  # 115200 baud 8N1
@@ -64,15 +71,12 @@ class Session:
         self.model = FrameDecoder(PROTOCOL.max_payload)  # mirrors the firmware's decoder
         self.replies = FrameDecoder(PROTOCOL.max_payload)
         self.stats = self.board.stats()
-        self.eeprom_hash = self.hash()
+        self.eeprom_bytes = self.eeprom.read_bytes()
         self.bursts = 0
 
     @property
     def sentinel_seq(self) -> int:
         return mf.SENTINEL_SEQS[self.bursts % len(mf.SENTINEL_SEQS)]
-
-    def hash(self) -> str:
-        return hashlib.sha256(self.eeprom.read_bytes()).hexdigest()
 
     def close(self) -> None:
         self.port.close()
@@ -85,12 +89,24 @@ class Burst:
     paced: bool
     items: list[tuple[str, bytes]] = field(default_factory=list)
     frames: int = 0  # frames the firmware's decoder sees (the model's events)
-    may_commit: bool = False
+    commits: set[str] = field(default_factory=set)  # the committing requests the model accepts
+    verdicts: Counter[str] = field(default_factory=Counter)  # of SET_WEIGHTS, SET_CORRECTION
     problems: list[tuple[str, str]] = field(default_factory=list)  # (PROBLEMS entry, what)
     latency_s: float = 0.0  # from the last byte written to the sentinel's PING reply
 
     def input_hex(self) -> str:
         return " | ".join(f"{kind}:{data.hex()}" for kind, data in self.items)
+
+    def judge(self, event: bytes | FrameError, streaming: bool) -> mf.Expect:
+        """The model's reply for one frame, noting what it may commit and, for the committing
+        requests, whether they commit or are refused."""
+        e = mf.expect(event, streaming)
+        if e.commits:
+            self.commits.add(e.name)
+        msg = mf.REQUEST_IDS.get(event[0]) if isinstance(event, bytes) else None
+        if msg and msg.name in mf.COMMITS and e.code != mf.ERROR["BAD_LENGTH"]:
+            self.verdicts[f"{msg.name} sent, {'valid' if e.commits else 'to be refused'}"] += 1
+        return e
 
 
 def make_burst(rng: random.Random) -> Burst:
@@ -100,7 +116,7 @@ def make_burst(rng: random.Random) -> Burst:
     while events < FRAMES_PER_BURST:
         r = rng.random()
         if burst.paced and r < COMMIT_SHARE:
-            item = ("valid", mf.encode_frame(mf.valid_request(rng, allow_commit=True)))
+            item = ("valid", mf.encode_frame(mf.commit_request(rng)))
         elif r < 0.6:
             item = mf.mutated_frame(rng)
         elif r < 0.75 or burst.paced:
@@ -159,9 +175,8 @@ def _run_paced(s: Session, burst: Burst) -> None:
     for kind, data in burst.items + [("sentinel", mf.sentinel(s.sentinel_seq))]:
         expected = []
         for event in s.model.feed(data):
-            expected.append(mf.expect(event, streaming))
+            expected.append(burst.judge(event, streaming))
             streaming = mf.streams_after(event, streaming)
-        burst.may_commit |= any(e.commits or e.unmodelled for e in expected)
         s.port.write(data)
         start = time.monotonic()
         got = _read_replies(s, burst, start + REPLY_TIMEOUT_S, want=len(expected))
@@ -190,8 +205,7 @@ def _run_paced(s: Session, burst: Burst) -> None:
 def _run_flood(s: Session, burst: Burst) -> None:
     data = b"".join(d for _, d in burst.items)
     for event in s.model.feed(data):
-        e = mf.expect(event, False)
-        burst.may_commit |= e.commits or e.unmodelled
+        burst.judge(event, False)
     list(s.model.feed(mf.sentinel(s.sentinel_seq)))
     data += mf.sentinel(s.sentinel_seq)
     delivered = s.board.stats()["rx_bytes"] + len(data)  # once the UART has taken it all
@@ -235,16 +249,24 @@ def run_burst(s: Session, burst: Burst) -> None:
             ("unrequested reset", f"{boots - asked} starts nobody asked for ({watchdog} watchdog)")
         )
     s.stats = stats
-    digest = s.hash()
-    if digest != s.eeprom_hash and not burst.may_commit:
-        burst.problems.append(("EEPROM changed", "the EEPROM changed without a valid SET_WEIGHTS"))
-    s.eeprom_hash = digest
+    after = s.eeprom.read_bytes()
+    if after != s.eeprom_bytes:
+        allowed = [r for name in burst.commits for r in SLOTS[name]]
+        changed = [i for i, (a, b) in enumerate(zip(s.eeprom_bytes, after, strict=True)) if a != b]
+        stray = [i for i in changed if not any(i in r for r in allowed)]
+        if stray:
+            sent = " and ".join(sorted(burst.commits)) or "no valid SET_WEIGHTS or SET_CORRECTION"
+            burst.problems.append(
+                ("EEPROM changed", f"{len(stray)} bytes from 0x{stray[0]:03X} changed after {sent}")
+            )
+    s.eeprom_bytes = after
 
 
 def task(seeds: list[int]) -> CampaignResult:
     result = CampaignResult()
     frames = 0
     found = dict.fromkeys(PROBLEMS, 0)
+    verdicts: Counter[str] = Counter()
     session = workers.worker_board(BOARD_KEY, Session)
     for seed in seeds:
         burst = make_burst(random.Random(seed))
@@ -253,6 +275,7 @@ def task(seeds: list[int]) -> CampaignResult:
         except TheodoliteError as exc:  # the control socket died with the simulator
             burst.problems.append(("crash", str(exc)))
         frames += burst.frames
+        verdicts += burst.verdicts
         mode = "paced" if burst.paced else "flood"
         if burst.problems:
             for what in {what for what, _ in burst.problems}:
@@ -267,6 +290,7 @@ def task(seeds: list[int]) -> CampaignResult:
             )
     result.figures["fuzz_frames"] = frames
     result.rows += [(f"bursts with: {what}", str(n)) for what, n in found.items()]
+    result.rows += [(what, str(n)) for what, n in sorted(verdicts.items())]
     return result
 
 

@@ -1,10 +1,12 @@
 """Fuzz input for the Mona firmware, built from the protocol definition, and what it must answer.
 
 Valid requests come from `theodolite.protocol.mona_spec` (every to-device message, its fields
-and enums), so a change to protocol/mona.toml carries through. The mutations work on the
-wire bytes or on field values; the model (`expect`) is the documented behaviour of
+and enums), so a change to protocol/mona.toml carries through; SET_CORRECTION's values come
+from the host's own correction encoder (`bearing.correction.Correction`). The mutations work
+on the wire bytes or on field values; the model (`expect`) is the documented behaviour of
 docs/firmware-avr.md ("Protocol behaviour"): the host's own frame decoder predicts the
-firmware's framing verdicts, and the request rules predict each reply.
+firmware's framing verdicts, and the request rules predict each reply, and which requests may
+write the EEPROM (`COMMITS`, valid and in range).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import random
 import struct
 from dataclasses import dataclass
 
+from theodolite.bearing.correction import Correction
 from theodolite.protocol import messages
 from theodolite.protocol.crc import crc16
 from theodolite.protocol.framing_spec import SLIP_END, SLIP_ESC, SLIP_ESC_END, SLIP_ESC_ESC
@@ -22,25 +25,12 @@ from theodolite.protocol.schema import SCALAR_TYPES, Field, Message
 from theodolite.protocol.slip import FrameError, encode_frame, stuff
 
 ERROR = PROTOCOL.enums["error"]
-# The requests whose rules `expect` models (docs/firmware-avr.md); valid fuzz frames are drawn
-# from these. Other requests of the definition get only framing, type and length checked, and
-# their reply must be their own or a refusal (the campaign does not know their value rules).
-MODELLED = (
-    "PING",
-    "INFO",
-    "READ_RAW",
-    "GET_BEARING",
-    "STREAM",
-    "GET_WEIGHTS",
-    "SET_WEIGHTS",
-    "EMIT",
-)
-ALL_REQUESTS = tuple(m for m in PROTOCOL.messages if m.to_device is not None)
-REQUESTS: tuple[Message, ...] = tuple(m for m in ALL_REQUESTS if m.name in MODELLED)
-REQUEST_IDS = {m.id: m for m in ALL_REQUESTS}
-REFUSALS = frozenset(
-    v for k, v in ERROR.items() if k not in ("NONE", "UNKNOWN_COMMAND", "BAD_LENGTH")
-)
+# Valid fuzz frames are drawn from every request of the definition; a request without value
+# rules in `expect` must get its own reply (a new one with rules shows up as wrong replies).
+REQUESTS: tuple[Message, ...] = tuple(m for m in PROTOCOL.messages if m.to_device is not None)
+REQUEST_IDS = {m.id: m for m in REQUESTS}
+# The only requests that may write the EEPROM, and only when valid and in range.
+COMMITS = ("SET_WEIGHTS", "SET_CORRECTION")
 READ_RAW_MAX_SETS = 16
 WEIGHT_MAX = 2.0
 STREAM_SETS_MAX = 40  # valid STREAM dividers drawn up to this, so a stream stays a trickle
@@ -61,6 +51,16 @@ BAD_FLOATS = (
     3.4e38,
 )
 EDGE_FLOATS = (0.0, -0.0, 2.0, 2.0 - 2.0**-14, 1e-40, 2.0**-15, 1.0)
+CORR_FLAGS_OK = (0, 1, 3)  # bit 0 range, bit 1 bearing correction (only with bit 0)
+# SET_CORRECTION's fields the firmware checks (docs/firmware-avr.md), and values it refuses.
+CORR_CHECKED = ("flags", "emitter_gain", "range_h")
+BAD_CORR_FLAGS = (2, 4, 5, 6, 7, 0x80, 0xFF)
+BAD_RANGE_H = (-1, -2, -32768)
+# Its fields are all integers, so a NaN has no wire form; a host that sent a float32's bits
+# there would send these (NaN, signalling, negative NaN, infinity), read as the integers.
+FLOAT_BITS = tuple(struct.pack("<f", v) for v in BAD_FLOATS[:5]) + tuple(
+    struct.pack(">f", v) for v in BAD_FLOATS[:5]
+)
 
 
 def _seq(rng: random.Random) -> int:
@@ -86,8 +86,42 @@ def _valid_value(msg: Message, f: Field, rng: random.Random):
     return rng.randint(*_int_range(f))
 
 
+def _ints(rng: random.Random, n: int, lo: int, hi: int) -> tuple[int, ...]:
+    """n integers in lo..hi, the ends drawn often."""
+    return tuple(rng.choice((lo, hi, rng.randint(lo, hi))) for _ in range(n))
+
+
+def random_correction(rng: random.Random) -> Correction:
+    """A correction the host's encoder accepts: H 0..32767, G and C int8, the emitter gain
+    0.1..10, the bearing correction only with the range model."""
+    range_on = rng.random() < 0.75
+    return Correction(
+        _ints(rng, 9, 0, 32767),
+        _ints(rng, 9, -128, 127),
+        _ints(rng, 45, -128, 127),
+        range_on,
+        range_on and rng.random() < 0.6,
+        rng.choice((0.1, 10.0, rng.uniform(0.1, 10.0))),
+    )
+
+
+def correction_fields(corr: Correction, rng: random.Random) -> dict:
+    """SET_CORRECTION's fields for `corr` as MonaClient.set_correction sends them; a fifth of
+    them carry the firmware's own ends of emitter_gain (1, 65535), past the encoder's."""
+    gain = rng.choice((1, 0xFFFF)) if rng.random() < 0.2 else corr.gain_code()
+    return {
+        "flags": corr.flags,
+        "emitter_gain": gain,
+        "range_h": corr.range_q11,
+        "gain_g": corr.gain_q5,
+        "bearing_c": corr.bearing_steps,
+    }
+
+
 def request_fields(msg: Message, rng: random.Random) -> dict:
     assert msg.to_device is not None
+    if msg.name == "SET_CORRECTION":
+        return correction_fields(random_correction(rng), rng)
     out: dict = {}
     for f in msg.to_device.fields:
         values = [_valid_value(msg, f, rng) for _ in range(f.count)]
@@ -95,11 +129,51 @@ def request_fields(msg: Message, rng: random.Random) -> dict:
     return out
 
 
+def _encode(msg: Message, rng: random.Random, fields: dict) -> bytes:
+    return messages.encode(PROTOCOL, msg.name, "to_device", _seq(rng), **fields)
+
+
 def valid_request(rng: random.Random, allow_commit: bool) -> bytes:
-    """The payload of a random valid request (SET_WEIGHTS only when allow_commit)."""
-    choices = [m for m in REQUESTS if allow_commit or m.name != "SET_WEIGHTS"]
-    msg = rng.choice(choices)
-    return messages.encode(PROTOCOL, msg.name, "to_device", _seq(rng), **request_fields(msg, rng))
+    """The payload of a random valid request (SET_WEIGHTS, SET_CORRECTION only when
+    allow_commit)."""
+    msg = rng.choice([m for m in REQUESTS if allow_commit or m.name not in COMMITS])
+    return _encode(msg, rng, request_fields(msg, rng))
+
+
+def commit_request(rng: random.Random) -> bytes:
+    """A valid, in-range SET_WEIGHTS or SET_CORRECTION: a request that writes the EEPROM."""
+    name = rng.choice(COMMITS)
+    msg = next(m for m in REQUESTS if m.name == name)
+    return _encode(msg, rng, request_fields(msg, rng))
+
+
+def _checked(msg: Message, f: Field) -> bool:
+    """Whether the firmware checks this field's value (so it has values to refuse)."""
+    if msg.name == "SET_CORRECTION":
+        return f.name in CORR_CHECKED
+    return bool(f.enum) or f.base == "f32" or (msg.name, f.name) == ("READ_RAW", "sets")
+
+
+def _bad_correction(rng: random.Random, fields: dict, name: str) -> None:
+    """Make SET_CORRECTION's field `name` one the firmware must refuse (in place)."""
+    if name == "flags":
+        fields["flags"] = rng.choice(BAD_CORR_FLAGS + (rng.randint(4, 255),))
+    elif name == "emitter_gain":
+        fields["emitter_gain"] = 0
+    else:
+        h = list(fields["range_h"])
+        for i in rng.sample(range(len(h)), rng.randint(1, len(h))):
+            h[i] = rng.choice(BAD_RANGE_H + (rng.randint(-32768, -1),))
+        fields["range_h"] = tuple(h)
+
+
+def _float_bits_over_correction(rng: random.Random, payload: bytes) -> bytes:
+    """A float32 NaN's or infinity's bytes written over SET_CORRECTION's checked fields
+    (flags .. range_h: body bytes 0..20); the model judges the integers they make."""
+    body = bytearray(payload[2:])
+    at = rng.randrange(0, 18)
+    body[at : at + 4] = rng.choice(FLOAT_BITS)
+    return payload[:2] + bytes(body)
 
 
 def bad_field_request(rng: random.Random) -> bytes:
@@ -108,12 +182,19 @@ def bad_field_request(rng: random.Random) -> bytes:
         (m, f)
         for m in REQUESTS
         for f in m.to_device.fields  # type: ignore[union-attr]
-        if f.enum or f.base == "f32" or (m.name, f.name) == ("READ_RAW", "sets")
+        if _checked(m, f)
     ]
     msg, chosen = rng.choice(targets)
     fields = request_fields(msg, rng)
+    if msg.name == "SET_CORRECTION":
+        if rng.random() < 0.2:
+            return _float_bits_over_correction(rng, _encode(msg, rng, fields))
+        for name in CORR_CHECKED:
+            if name == chosen.name or rng.random() < 0.3:
+                _bad_correction(rng, fields, name)
+        return _encode(msg, rng, fields)
     for f in msg.to_device.fields:  # type: ignore[union-attr]
-        if not (f.enum or f.base == "f32" or (msg.name, f.name) == ("READ_RAW", "sets")):
+        if not _checked(msg, f):
             continue
         if f is not chosen and rng.random() < 0.5:
             continue  # the chosen field is always bad, the others sometimes
@@ -127,7 +208,7 @@ def bad_field_request(rng: random.Random) -> bytes:
             else:
                 values[i] = rng.choice((0, READ_RAW_MAX_SETS + 1, 255))
         fields[f.name] = tuple(values) if f.count > 1 else values[0]
-    return messages.encode(PROTOCOL, msg.name, "to_device", _seq(rng), **fields)
+    return _encode(msg, rng, fields)
 
 
 def _framed_with_crc(payload: bytes, crc: int) -> bytes:
@@ -220,18 +301,11 @@ class Expect:
     seq: int
     request_type: int = 0
     code: int = 0
-    commits: bool = False  # a valid, in-range SET_WEIGHTS: the EEPROM may change
-    unmodelled: bool = False  # a request whose value rules the model does not know
+    commits: bool = False  # a valid, in-range SET_WEIGHTS or SET_CORRECTION: may write
 
     def matches(self, reply: messages.Decoded) -> bool:
         if reply.seq != self.seq:
             return False
-        if self.unmodelled:
-            return reply.name == self.name or (
-                reply.name == "ERROR"
-                and reply.fields["request_type"] == self.request_type
-                and reply.fields["code"] in REFUSALS
-            )
         if reply.name != self.name:
             return False
         if self.name == "ERROR":
@@ -266,8 +340,6 @@ def expect(event: bytes | FrameError, streaming: bool) -> Expect:
         return Expect("ERROR", seq, wtype, ERROR["UNKNOWN_COMMAND"])
     if len(body) != msg.to_device.size:
         return Expect("ERROR", seq, wtype, ERROR["BAD_LENGTH"])
-    if msg.name not in MODELLED:
-        return Expect(msg.name, seq, wtype, unmodelled=True)
     fields = messages.decode(PROTOCOL, event, "to_device").fields
 
     def refuse(code: str) -> Expect:
@@ -291,6 +363,16 @@ def expect(event: bytes | FrameError, streaming: bool) -> Expect:
         if fields["window"] not in PROTOCOL.enums["window"].values():
             return refuse("BAD_WINDOW")
         return Expect("SET_WEIGHTS", seq, commits=True)
+    if msg.name == "SET_CORRECTION":
+        if streaming:
+            return refuse("BUSY")
+        if (
+            fields["flags"] not in CORR_FLAGS_OK
+            or fields["emitter_gain"] == 0
+            or min(fields["range_h"]) < 0  # log2 of a range of at least 0.1 mm
+        ):
+            return refuse("OUT_OF_RANGE")
+        return Expect("SET_CORRECTION", seq, commits=True)
     return Expect(msg.name, seq)
 
 
