@@ -1,4 +1,5 @@
-"""angle_counter: zero at the beam-break, latch the last full revolution, stall timeout."""
+"""angle_counter: zero at the beam-break, latch the last full revolution (not one measured
+across a stall), stall timeout."""
 
 from __future__ import annotations
 
@@ -138,6 +139,30 @@ async def no_beam_break_within_the_timeout_is_a_stall(dut):
     await tb.pulse("beam_rise")
     await ClockCycles(dut.clk, 3)
     assert int(dut.stalled.value) == 0
+
+
+@cocotb.test()
+async def a_count_across_a_stall_is_not_latched(dut):
+    """Missed beam-breaks: the count since the last one is several revolutions, and the motor
+    was reported stalled meanwhile; rev_count keeps the last good revolution, and the first
+    whole revolution after the stall is latched again."""
+    tb = TB(dut)
+    await reset(dut)
+    await tb.pulse("beam_rise")
+    await tb.steps(100)
+    await tb.pulse("beam_rise")
+    assert int(dut.rev_count.value) == 100
+    await tb.steps(150)  # the beam-break that should come here is missing
+    for _ in range(tb.timeout):
+        await tb.pulse("tick_us")
+    await ClockCycles(dut.clk, 3)
+    assert int(dut.stalled.value) == 1
+    await tb.steps(90)
+    await tb.pulse("beam_rise")  # 240 steps since the last one, across the stall
+    assert int(dut.rev_count.value) == 100 and int(dut.rev_valid.value) == 1
+    await tb.steps(120)
+    await tb.pulse("beam_rise")
+    assert int(dut.rev_count.value) == 120
 
 
 def short_age() -> bool:

@@ -4,7 +4,9 @@
 // Per-motor angle counter: counts encoder steps all the time, restarts at zero on the motor's
 // beam-break, and latches the count of the last full revolution (beam-break to beam-break) so
 // the host can normalise by the measured count. It also ages the beam-break in microsecond
-// ticks; a motor without a beam-break for timeout_us is reported as stalled.
+// ticks; a motor without a beam-break for timeout_us is reported as stalled. A count measured
+// across a stall (missed beam-breaks, or a motor that stopped) is not a revolution: it is not
+// latched, and rev_count keeps the last good one (the sequencer's window length).
 // The count is kept in sections of SEC (16) bits: a section steps when every section below it
 // carries (all ones counting up, all zeros counting down), kept in flags updated with each
 // section, so no carry chain is longer than SEC bits (a long chain is the slowest path of the
@@ -117,12 +119,24 @@ module angle_counter #(
         end
     endgenerate
 
+    // The revolution in progress is one to latch: it began at a beam-break and the motor has
+    // not been reported stalled since. stalled_reg follows a restart two clocks late (its
+    // registered compares), so it is not looked at in those two clocks.
+    reg       rev_clean_reg = 1'b0;
+    reg [1:0] restarted_reg = 2'b00;  // a reset or beam-break one, two clocks ago
+    always @(posedge clk) begin
+        restarted_reg <= {restarted_reg[0], rst || beam_rise};
+        if (rst) rev_clean_reg <= 1'b0;
+        else if (beam_rise) rev_clean_reg <= 1'b1;
+        else if (stalled_reg && !(|restarted_reg)) rev_clean_reg <= 1'b0;
+    end
+
     always @(posedge clk) begin
         if (rst) begin
             zeroed_reg <= 1'b0;
             rev_valid_reg <= 1'b0;
         end else if (beam_rise) begin
-            if (zeroed_reg) begin
+            if (rev_clean_reg) begin
                 rev_count_reg <= count_now;
                 rev_valid_reg <= 1'b1;
             end
@@ -189,6 +203,35 @@ module angle_counter #(
         if ($past(rst)) assert (count == {COUNTER_WIDTH{1'b0}});
         else if ($past(beam_rise)) assert (count == $past(delta));
         else assert (count == $past(count) + $past(delta));
+    end
+
+    // rev_count changes only to a count measured between two consecutive beam-breaks with no
+    // stall reported between them (f_clean, from the stalled output: once it has settled, two
+    // clocks after a restart), and rev_valid says one was latched; otherwise it keeps its value.
+    reg [1:0] f_settle = 2'd2;  // clocks since a reset or beam-break, saturating at 2
+    reg       f_clean = 1'b0;
+    reg       f_latched = 1'b0;
+    always @(posedge clk) begin
+        f_settle <= (rst || beam_rise) ? 2'd0 : (f_settle == 2'd2) ? 2'd2 : f_settle + 2'd1;
+        if (rst) f_clean <= 1'b0;
+        else if (beam_rise) f_clean <= 1'b1;
+        else if (stalled && f_settle == 2'd2) f_clean <= 1'b0;
+        if (rst) f_latched <= 1'b0;
+        else if (beam_rise && f_clean) f_latched <= 1'b1;
+    end
+    always @(posedge clk) if (f_past_valid) begin
+        if (!$past(rst) && $past(beam_rise) && $past(f_clean))
+            assert (rev_count == $past(count));
+        else
+            assert (rev_count == $past(rev_count));
+    end
+    always @(*) if (f_past_valid) begin
+        assert (rev_valid == f_latched);
+        // the lemmas induction needs: the settling shadows agree
+        assert (rev_clean_reg == f_clean);
+        assert (restarted_reg == ((f_settle == 2'd0) ? 2'b01 : (f_settle == 2'd1) ? 2'b10
+                                                                 : 2'b00)
+                || (f_settle == 2'd0 && restarted_reg == 2'b11));
     end
 `endif
 
