@@ -310,14 +310,13 @@ def test_avr_build_of_the_kernel_is_the_host_c_and_the_numpy_twin():
     lines = _avr_vector_lines()
     mul = [[int(v, 16) for v in line[1:5] + line[6:]] for line in lines if line[0] == "M"]
     assert len(mul) >= 2000
-    for a, b, c, acc, p8, p16, pacc, floor8, ceil8 in mul:
+    for a, b, c, acc, p8, p16, pacc, floor8 in mul:
         a, acc = a - (a >> 15 << 16), acc - (acc >> 31 << 32)
-        assert (p8, p16, pacc, floor8, ceil8) == (
+        assert (p8, p16, pacc, floor8) == (
             (a * b) % 2**32,
             (a * c) % 2**32,
             (acc + a * c) % 2**32,
             (a * b >> 8) % 2**16,
-            -(-(a & 0x7FFF) * b // 256),
         ), (a, b, c, acc)
     checked = 0
     sets = []

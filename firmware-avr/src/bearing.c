@@ -51,37 +51,26 @@ static inline __attribute__((always_inline)) int32_t mul_s16_u8(int16_t a, uint8
 }
 
 /*
- * (a * b) / 256 for a signed 16-bit and b unsigned 8-bit, when it fits int16: floor, or ceil.
- * The low product's low byte matters only to the ceil, so two multiplies and no 32-bit
- * shift; for the ceil, neg sets the carry exactly when that byte is not 0, and it is added.
+ * floor(a * b / 256) for a signed 16-bit and b unsigned 8-bit, when it fits int16: the low
+ * product's low byte does not matter to the floor, so two multiplies and no 32-bit shift.
  */
-#ifdef __AVR__
-#define MULHI_ASM(a, b, rounding)                                                                  \
-    ({                                                                                             \
-        int16_t r_;                                                                                \
-        __asm__("mul   %A1, %2\n\t"                                                                \
-                "mov   %A0, r1\n\t"                                                                \
-                "clr   %B0\n\t" rounding "mulsu %B1, %2\n\t"                                       \
-                "add   %A0, r0\n\t"                                                                \
-                "adc   %B0, r1\n\t"                                                                \
-                "clr   __zero_reg__"                                                               \
-                : "=&r"(r_)                                                                        \
-                : "a"(a), "a"(b));                                                                 \
-        r_;                                                                                        \
-    })
-#define MULHI(a, b, rounding, bias) MULHI_ASM(a, b, rounding)
-#else
-#define MULHI(a, b, rounding, bias) ((int16_t)(((int32_t)(a) * (b) + (bias)) >> 8))
-#endif
-
 static inline __attribute__((always_inline)) int16_t mulhi_floor(int16_t a, uint8_t b)
 {
-    return MULHI(a, b, "", 0);
-}
-
-static inline __attribute__((always_inline)) int16_t mulhi_ceil(int16_t a, uint8_t b)
-{
-    return MULHI(a, b, "neg   r0\n\tadc   %A0, %B0\n\tadc   %B0, %B0\n\t", 255);
+#ifdef __AVR__
+    int16_t r;
+    __asm__("mul   %A1, %2\n\t"
+            "mov   %A0, r1\n\t"
+            "clr   %B0\n\t"
+            "mulsu %B1, %2\n\t"
+            "add   %A0, r0\n\t"
+            "adc   %B0, r1\n\t"
+            "clr   __zero_reg__"
+            : "=&r"(r)
+            : "a"(a), "a"(b));
+    return r;
+#else
+    return (int16_t)(((int32_t)a * b) >> 8);
+#endif
 }
 
 /* floor(num * 2^14 / den) for 0 <= num <= den < 2^23, den > 0: 14 restoring steps. */
@@ -158,11 +147,6 @@ int16_t bearing_atan2(int32_t y, int32_t x)
     return atan2_bam16(y, x);
 }
 
-/*
- * The sensor nearest the direction of the unweighted all-8 vector (x, y), r = 181/256 ~ cos 45:
- * the vector's angle rounded to a multiple of 45 deg, found by comparing |y| / |x| against
- * tan 22.5 ~ 106/256 and tan 67.5 deg.
- */
 /* acc += a * b for a signed and b unsigned 16-bit: four hardware multiplies on the AVR
  * (libgcc's __usmulhisi3 costs about twice as much); exact, so the host C gives the same bits. */
 static inline __attribute__((always_inline)) void mac(int32_t *acc, int16_t a, uint16_t b)
@@ -212,11 +196,6 @@ int16_t bearing_mulhi_floor(int16_t a, uint8_t b)
     return mulhi_floor(a, b);
 }
 
-int16_t bearing_mulhi_ceil(int16_t a, uint8_t b)
-{
-    return mulhi_ceil(a, b);
-}
-
 int32_t bearing_mul_s16_u16(int16_t a, uint16_t b)
 {
     return mul_su(a, b);
@@ -228,35 +207,82 @@ int32_t bearing_mac_s16_u16(int32_t acc, int16_t a, uint16_t b)
     return acc;
 }
 
-static __attribute__((noinline)) uint8_t coarse_centre(const uint16_t *s)
-{
-    int16_t p = (int16_t)(s[1] - s[5]); /* IR2 (45) against IR6 (-135) */
-    int16_t q = (int16_t)(s[7] - s[3]); /* IR8 (-45) against IR4 (135) */
-    int16_t x = (int16_t)((int16_t)(s[0] - s[4]) + mulhi_floor((int16_t)(p + q), 181));
-    int16_t y = (int16_t)((int16_t)(s[2] - s[6]) + mulhi_floor((int16_t)(p - q), 181));
-    int16_t ax = x < 0 ? -x : x, ay = y < 0 ? -y : y; /* |x|, |y| < 2^14 */
-    /* |y| 256 < |x| 106 as |y| < ceil(|x| 106 / 256): 16-bit compares, one product at a time */
-    if (ay < mulhi_ceil(ax, 106)) {
-        return x < 0 ? 4 : 0;
-    }
-    if (ax < mulhi_ceil(ay, 106)) {
-        return y < 0 ? 6 : 2;
-    }
-    if (y >= 0) {
-        return x >= 0 ? 1 : 3;
-    }
-    return x >= 0 ? 7 : 5;
-}
+/*
+ * The weighted sums over the window centred on sensor c. On the AVR one asm block with its
+ * registers fixed: each intensity is read once (its byte offset stepped modulo 16 from
+ * sensor c - 2 to c + 2) and goes straight into x, y and the signal; the coefficients are read
+ * by displacement from the row. The host C gives the same sums (exact integers).
+ */
+#ifdef __AVR__
+/* acc += the coefficient at Z + lo (int16) * v: mac's four products */
+#define WS_MAC(acc, lo, hi)                                                                        \
+    "ldd   %A[k], Z+" #lo "\n\t"                                                                   \
+    "ldd   %B[k], Z+" #hi "\n\t"                                                                   \
+    "mul   %A[k], %A[v]\n\t"                                                                       \
+    "add   %A[" #acc "], r0\n\t"                                                                   \
+    "adc   %B[" #acc "], r1\n\t"                                                                   \
+    "adc   %C[" #acc "], %[zero]\n\t"                                                              \
+    "adc   %D[" #acc "], %[zero]\n\t"                                                              \
+    "mulsu %B[k], %B[v]\n\t"                                                                       \
+    "add   %C[" #acc "], r0\n\t"                                                                   \
+    "adc   %D[" #acc "], r1\n\t"                                                                   \
+    "mul   %A[k], %B[v]\n\t"                                                                       \
+    "add   %B[" #acc "], r0\n\t"                                                                   \
+    "adc   %C[" #acc "], r1\n\t"                                                                   \
+    "adc   %D[" #acc "], %[zero]\n\t"                                                              \
+    "mulsu %B[k], %A[v]\n\t"                                                                       \
+    "sbc   %D[" #acc "], %[zero]\n\t"                                                              \
+    "add   %B[" #acc "], r0\n\t"                                                                   \
+    "adc   %C[" #acc "], r1\n\t"                                                                   \
+    "adc   %D[" #acc "], %[zero]\n\t"
+/* v = the next sensor's intensity (offset + 2 modulo 16), added to the signal */
+#define WS_NEXT                                                                                    \
+    "subi  %[t], 0xFE\n\t"                                                                         \
+    "andi  %[t], 14\n\t"                                                                           \
+    "movw  %A[p], %A[s]\n\t"                                                                       \
+    "add   %A[p], %[t]\n\t"                                                                        \
+    "adc   %B[p], %[zero]\n\t"                                                                     \
+    "ld    %A[v], %a[p]+\n\t"                                                                      \
+    "ld    %B[v], %a[p]\n\t"                                                                       \
+    "add   %A[sig], %A[v]\n\t"                                                                     \
+    "adc   %B[sig], %B[v]\n\t"
+#endif
 
-/* The weighted sums over the window centred on sensor c . */
 static inline __attribute__((always_inline)) void window_sums(const bearing_model_t *m,
                                                               const uint16_t *s, uint8_t c,
                                                               int32_t *px, int32_t *py,
                                                               uint16_t *signal)
 {
+    const int16_t *k = m->row[c];
+#ifdef __AVR__
+    int32_t x, y;
+    uint16_t sig, v, kv;
+    const uint16_t *p;
+    uint8_t t = (uint8_t)(c << 1), zero;
+    __asm__("clr   %[zero]\n\t"
+            "clr   %A[x]\n\t"
+            "clr   %B[x]\n\t"
+            "movw  %C[x], %A[x]\n\t"
+            "movw  %A[y], %A[x]\n\t"
+            "movw  %C[y], %A[x]\n\t"
+            "movw  %A[sig], %A[x]\n\t"
+            "subi  %[t], 6\n\t"                       /* c - 3: WS_NEXT steps to c - 2 first */
+            WS_NEXT WS_MAC(x, 8, 9) WS_MAC(y, 16, 17) /* c - 2 */
+            WS_NEXT WS_MAC(x, 4, 5) WS_MAC(y, 12, 13) /* c - 1 */
+            WS_NEXT WS_MAC(x, 0, 1)                   /* c */
+            WS_NEXT WS_MAC(x, 2, 3) WS_MAC(y, 10, 11) /* c + 1 */
+            WS_NEXT WS_MAC(x, 6, 7) WS_MAC(y, 14, 15) /* c + 2 */
+            "clr   __zero_reg__"
+            : [x] "=&r"(x), [y] "=&r"(y), [sig] "=&r"(sig), [v] "=&a"(v), [k] "=&a"(kv),
+              [p] "=&e"(p), [t] "+d"(t), [zero] "=&r"(zero)
+            : [s] "r"(s), "z"(k)
+            : "memory");
+    *px = x;
+    *py = y;
+    *signal = sig;
+#else
     uint16_t s0 = s[c], sr1 = s[(c + 1) & 7], sl1 = s[(c - 1) & 7];
     uint16_t sr2 = s[(c + 2) & 7], sl2 = s[(c - 2) & 7];
-    const int16_t *k = m->row[c];
     int32_t x = 0, y = 0;
     mac(&x, k[0], s0);
     mac(&x, k[1], sr1);
@@ -270,22 +296,37 @@ static inline __attribute__((always_inline)) void window_sums(const bearing_mode
     *px = x;
     *py = y;
     *signal = (uint16_t)(s0 + sr1 + sl1 + sr2 + sl2);
+#endif
 }
 
-static inline __attribute__((always_inline)) void
-compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated, bearing_result_t *out)
+/* One bearing; `rotating` is a constant at each call, so the front window's indices fold. */
+static inline __attribute__((always_inline)) void compute(const bearing_model_t *m,
+                                                          const uint16_t *s, uint8_t saturated,
+                                                          bearing_result_t *out, uint8_t rotating)
 {
-    uint8_t active = 0;
-    for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
-        if (s[i] >= BEARING_THRESHOLD) {
-            active++;
+    uint8_t active = 0, c = 0;
+    if (rotating) {
+        /* the centre is the first of the largest intensities (a tie between two sensors goes
+         * to the lower index, IR1 before IR8 at the wrap) */
+        uint16_t top = 0;
+        for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
+            uint16_t v = s[i];
+            if (v >= BEARING_THRESHOLD) {
+                active++;
+            }
+            if (v > top) {
+                top = v;
+                c = i;
+            }
+        }
+    } else {
+        for (uint8_t i = 0; i < BEARING_SENSORS; i++) {
+            if (s[i] >= BEARING_THRESHOLD) {
+                active++;
+            }
         }
     }
     int32_t x, y;
-    uint8_t c = 0;
-    if (m->window == MONA_WINDOW_ROTATING) {
-        c = coarse_centre(s);
-    }
     window_sums(m, s, c, &x, &y, &out->signal);
     out->active = active;
     out->saturated = saturated;
@@ -463,7 +504,7 @@ static inline __attribute__((always_inline)) void range(const bearing_correction
 void bearing_compute(const bearing_model_t *m, const uint16_t *s, uint8_t saturated,
                      bearing_result_t *out)
 {
-    compute(m, s, saturated, out);
+    compute(m, s, saturated, out, m->window == MONA_WINDOW_ROTATING);
 }
 
 void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_result_t *out)
@@ -476,6 +517,6 @@ void bearing_range(const bearing_correction_t *k, const uint16_t *s, bearing_res
 void bearing_compute_range(const bearing_model_t *m, const bearing_correction_t *k,
                            const uint16_t *s, uint8_t saturated, bearing_result_t *out)
 {
-    compute(m, s, saturated, out);
+    compute(m, s, saturated, out, m->window == MONA_WINDOW_ROTATING);
     range(k, out);
 }

@@ -115,6 +115,5 @@ int32_t bearing_mul_s16_u8(int16_t a, uint8_t b);
 int32_t bearing_mul_s16_u16(int16_t a, uint16_t b);
 int32_t bearing_mac_s16_u16(int32_t acc, int16_t a, uint16_t b);
 int16_t bearing_mulhi_floor(int16_t a, uint8_t b); /* floor(a b / 256) */
-int16_t bearing_mulhi_ceil(int16_t a, uint8_t b);  /* ceil(a b / 256), a >= 0 */
 
 #endif

@@ -8,8 +8,8 @@
  *   W window eta[8] lambda[8]      a weight set (hex)
  *   K flags h[9] g[9] c[45]        a correction set
  *   V s[8] saturated | angle status centre signal range range_status
- *   M a b c acc | a*b(16x8) a*c(16x16) acc+a*c floor(a*b/256) ceil(|a|*b/256)
- *                                  the multiply helpers alone (|a|: a & 0x7FFF)
+ *   M a b c acc | a*b(16x8) a*c(16x16) acc+a*c floor(a*b/256)
+ *                                  the multiply helpers alone
  */
 #include <stdint.h>
 
@@ -168,7 +168,6 @@ static void check_multiplies(void)
         hex((uint32_t)bearing_mul_s16_u16(a, c), 8);
         hex((uint32_t)bearing_mac_s16_u16(acc, a, c), 8);
         hex((uint16_t)bearing_mulhi_floor(a, b), 4);
-        hex((uint16_t)bearing_mulhi_ceil((int16_t)(a & 0x7FFF), b), 4);
         put('\n');
     }
 }

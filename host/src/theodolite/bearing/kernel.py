@@ -2,10 +2,10 @@
 
 This is the twin of firmware-avr/src/bearing_model.c (`bearing_model_load`: integer CORDIC,
 one power-of-two scale, 9 coefficients per window centre) and firmware-avr/src/bearing.c
-(`bearing_compute`: threshold count, coarse window centre, 9 exact multiply-accumulates,
-table atan2 in bam16). Every step is integer arithmetic with the C's widths, shifts and
-roundings, so `bearing_batch` returns the bits the robot reports (docs/firmware-avr.md,
-"Bearing kernel").
+(`bearing_compute`: threshold count, the rotating window's centre at the strongest sensor, 9
+exact multiply-accumulates, table atan2 in bam16). Every step is integer arithmetic with the
+C's widths, shifts and roundings, so `bearing_batch` returns the bits the robot reports
+(docs/firmware-avr.md, "Bearing kernel").
 
 Why a twin and not the C itself: the package is installed as a wheel on machines that have
 neither a compiler nor the source checkout, and scoring weights with the firmware's arithmetic
@@ -162,27 +162,10 @@ def atan2_bam16(y, x) -> np.ndarray:
     return a.astype(np.int16)  # numpy's integer casts wrap, as the C's (int16_t)(uint16_t)
 
 
-def _i16(a: np.ndarray) -> np.ndarray:
-    """a (int32) through a C cast to int16_t (numpy's integer casts wrap too), as int32."""
-    return a.astype(np.int16).astype(np.int32)
-
-
-# coarse_centre's answer by (x < 0) | (y < 0) << 1 | horizontal << 2 | vertical << 3: the
-# diagonals 1, 3, 7, 5, then 0 or 4 (horizontal), then 2 or 6 (vertical); both cannot hold.
-_CENTRE = np.array([1, 3, 7, 5, 0, 4, 0, 4, 2, 2, 6, 6, 0, 0, 0, 0], dtype=np.uint8)
-
-
-def coarse_centre(s: np.ndarray) -> np.ndarray:
-    """coarse_centre per row of s (N, 8): the sensor nearest the unweighted all-8 vector."""
-    s = s.astype(np.int32)
-    p = _i16(s[:, 1] - s[:, 5])  # IR2 (45) against IR6 (-135)
-    q = _i16(s[:, 7] - s[:, 3])  # IR8 (-45) against IR4 (135)
-    x = _i16(_i16(s[:, 0] - s[:, 4]) + (((p + q) * 181) >> 8))
-    y = _i16(_i16(s[:, 2] - s[:, 6]) + (((p - q) * 181) >> 8))
-    ax, ay = np.abs(x), np.abs(y)
-    key = (x < 0).view(np.uint8) | (y < 0).view(np.uint8) << 1
-    key |= (ay * 256 < ax * 106).view(np.uint8) << 2 | (ax * 256 < ay * 106).view(np.uint8) << 3
-    return _CENTRE[key]
+def strongest(s: np.ndarray) -> np.ndarray:
+    """The rotating window's centre per row of s (N, 8): the first of the largest intensities
+    (numpy's argmax, as the C's strict compare in index order)."""
+    return np.argmax(s, axis=1).astype(np.uint8)
 
 
 def window_sums(rows: np.ndarray, s: np.ndarray, centre: np.ndarray | None):
@@ -211,7 +194,7 @@ def bearing_compute(
     # active == 0: no sensor at the threshold; the 8 flags of a row read as one uint64.
     inactive = (s >= THRESHOLD).view(np.uint64)[:, 0] == 0
     if window == WINDOW_CODES["rotating"]:
-        centre = coarse_centre(s)
+        centre = strongest(s)
         x, y = window_sums(rows, s, centre)
     else:
         centre = np.zeros(s.shape[0], dtype=np.uint8)
