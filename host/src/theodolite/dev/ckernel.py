@@ -6,7 +6,8 @@ computes bearings with its numpy twin (theodolite.bearing.kernel); this module r
 tests and `python -m theodolite.dev.ckernel` can check the twin bit for bit.
 
 `python -m theodolite.dev.ckernel --vectors 100000` (part of `make -C firmware-avr bench`)
-prints the kernel's accuracy against float64 and how many vectors the two kernels agree on;
+prints the kernel's accuracy against float64, the rotating window's error against the true
+bearing with its centre rule and the former one, and how many vectors the two kernels agree on;
 its last line is machine-readable: `max_err_deg=E rms_err_deg=E`.
 """
 
@@ -221,6 +222,60 @@ def compare(n: int, window: str, domain: str, seed: int = 0) -> dict:
     return {"window": window, "domain": domain, "vectors": n, **stats, "bit_exact": int(same.sum())}
 
 
+def vector_centre(s: np.ndarray) -> np.ndarray:
+    """The rotating window's former centre, for comparison: the sensor nearest the direction of
+    the unweighted all-8 vector (in float; the firmware used an integer version until the
+    centre became the strongest sensor, docs/firmware-avr.md)."""
+    psi = np.radians(np.arange(SENSORS) * 45.0)
+    x, y = s @ np.cos(psi), s @ np.sin(psi)
+    return (np.round(np.degrees(np.arctan2(y, x)) / 45.0).astype(int) % SENSORS).astype(np.uint8)
+
+
+def centre_rules(n: int, heterogeneity: float, seed: int = 0) -> list[dict]:
+    """The rotating window's bearing against the true bearing (eta = lambda = 1) with the
+    firmware's centre and with the all-8 vector's, on neighbours all round: 10 robots of the
+    scene model, 5-30 cm, 4-set averages with noise. `far` counts readings whose centre is
+    more than one sensor (45 deg) from the sensor nearest the neighbour; `between_rms_deg` is
+    over neighbours within 5 deg of the midpoint between two sensors."""
+    from theodolite.bearing.scene import Robot
+
+    rng = np.random.default_rng([0x43454E54, seed])  # "CENT"
+    weights = Weights.defaults(window="rotating")
+    rows = kernel.model_rows(*kernel.weight_codes(weights))
+    parts = []
+    for robot_seed, count in enumerate(np.diff(np.linspace(0, n, 11).astype(int))):
+        robot = Robot.from_seed(robot_seed, heterogeneity)
+        b = rng.uniform(-180.0, 180.0, count)
+        s = robot.read_raw_batch(b, rng.uniform(5.0, 30.0, count), samples=4, rng=rng)
+        parts.append((s, b))
+    s = np.concatenate([p[0] for p in parts])
+    truth = np.concatenate([p[1] for p in parts])
+    angle, status, firmware = kernel.bearing_batch_raw(s, weights)
+    valid = status != kernel.NO_NEIGHBOUR
+    nearest = np.round(truth / 45.0).astype(int) % SENSORS
+    between = (np.abs((truth % 45.0) - 22.5) < 5.0)[valid]  # within 5 deg of a midpoint
+    out = []
+    for rule, centre in (("strongest", firmware), ("all-8 vector", vector_centre(s))):
+        x, y = kernel.window_sums(rows, s, centre)
+        a = kernel.atan2_bam16(y, x).astype(np.int32) + centre.astype(np.int32) * 8192
+        err = (a.astype(np.int16) * kernel.BAM16_DEG - truth + 180.0) % 360.0 - 180.0
+        err = np.abs(err[valid])
+        off = (centre.astype(int) - nearest) % SENSORS
+        out.append(
+            {
+                "rule": rule,
+                "heterogeneity": heterogeneity,
+                "valid": int(valid.sum()),
+                "rms_deg": float(np.sqrt(np.mean(err**2))),
+                "p99_deg": float(np.percentile(err, 99)),
+                "max_deg": float(err.max()),
+                "between_rms_deg": float(np.sqrt(np.mean(err[between] ** 2))),
+                "far": int((valid & (off > 1) & (off < SENSORS - 1)).sum()),
+            }
+        )
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m theodolite.dev.ckernel",
@@ -249,6 +304,24 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['window']:9} {r['domain']:8} {r['vectors']:8d} {r['valid']:8d} "
             f"{r['max_err_deg']:9.5f} {r['rms_err_deg']:9.5f} {r['bit_exact']:9d}"
         )
+    print(
+        "\nrotating window against the true bearing (eta = lambda = 1, neighbours all round), "
+        "by window centre:"
+    )
+    print(
+        f"{'centre':13} {'hetero':>6} {'valid':>7} {'rms_deg':>8} {'p99_deg':>8} {'max_deg':>8} "
+        f"{'between':>8} {'far':>5}"
+    )
+    for heterogeneity in (1.0, 1.5):
+        for r in centre_rules(args.vectors, heterogeneity, args.seed):
+            print(
+                f"{r['rule']:13} {r['heterogeneity']:6.1f} {r['valid']:7d} {r['rms_deg']:8.3f} "
+                f"{r['p99_deg']:8.2f} {r['max_deg']:8.2f} {r['between_rms_deg']:8.3f} {r['far']:5d}"
+            )
+    print(
+        "(between: RMS within 5 deg of a midpoint between two sensors; far: readings whose "
+        "centre is more than 45 deg from the sensor nearest the neighbour)\n"
+    )
     ranged = compare_range(args.vectors, args.seed)
     rows.append({"domain": "range", **ranged})
     print(
