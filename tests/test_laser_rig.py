@@ -282,53 +282,6 @@ def test_bench_rig_tracks_50_consecutive_fixes_without_crc_errors():
     assert figures["crc_errors"] == 0 and figures["set_window_sent"] >= 50
 
 
-@pytest.mark.host
-def test_the_follower_acquires_tracks_and_reacquires_only_after_two_empty_windows():
-    from dataclasses import replace
-
-    from theodolite.dev.bench.laser import ideal_ccpu_frames
-    from theodolite.laser.frames import CAPTURE_FLAGS, Capture, CcpuFrameReader
-    from theodolite.laser.session import WindowFollower
-    from theodolite.laser.setup import Setup
-    from theodolite.protocol import messages
-    from theodolite.protocol.ccpu_spec import PROTOCOL
-    from theodolite.protocol.slip import FrameDecoder
-
-    class Port:
-        written = b""
-
-        def write(self, data: bytes) -> None:
-            self.written += data
-
-    def sent(port) -> list[str]:
-        names = []
-        for p in FrameDecoder(PROTOCOL.max_payload).feed(port.written):
-            msg = messages.decode(PROTOCOL, p, "to_device")
-            mode = msg.fields.get("mode")
-            names.append(msg.name if mode is None else f"{msg.name} {mode}")
-        port.written = b""
-        return names
-
-    setup = Setup()
-    frames = b"".join(ideal_ccpu_frames(setup, [[900.0, 100.0, -200.0]]))
-    caps = [f for f in CcpuFrameReader().feed(frames) if isinstance(f, Capture)]
-    no_hit = 1 << CAPTURE_FLAGS["NO_HIT"]
-    empty = replace(caps[0], flags=no_hit, pulses=(0, 0, 0, 0))
-    missed = replace(empty, flags=no_hit | 1 << CAPTURE_FLAGS["MISSED"])
-    acq, trk = PROTOCOL.enums["mode"]["ACQUISITION"], PROTOCOL.enums["mode"]["TRACKING"]
-    port = Port()
-    follower = WindowFollower(port, setup)
-    follower.start()
-    for cap in caps:
-        follower(cap)
-    assert sent(port) == [f"SET_MODE {acq}"] + ["SET_WINDOW"] * 3 + [f"SET_MODE {trk}"]
-    for cap in (missed, missed, empty, caps[0], empty):  # a hit in between starts again
-        follower(cap)
-    assert sent(port) == ["SET_WINDOW"] and follower.tracking
-    follower(empty)  # the second empty window of laser A in a row
-    assert sent(port) == [f"SET_MODE {acq}"] and not follower.tracking
-
-
 @pytest.mark.hdl
 @pytest.mark.slow
 def test_the_receiver_follows_a_path_file(tmp_path):

@@ -541,6 +541,8 @@ def _track_port(args, port_url: str, setup_path: str) -> int:
         pipeline = _open_pipeline(args, setup, port_url, stack)
         result = run_session(port, pipeline, settings, view=view, on_stats=_stderr)
         print(result.summary, file=sys.stderr)
+        if result.command_warning:
+            print(result.command_warning, file=sys.stderr)
         if result.error:
             raise TheodoliteError(result.error)
         _finish_view(view, None, args, show=False)

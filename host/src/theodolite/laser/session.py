@@ -11,6 +11,7 @@ frame statistics now and then, and stops the session on time.
 from __future__ import annotations
 
 import contextlib
+import math
 import queue
 import threading
 import time
@@ -20,9 +21,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from theodolite.errors import TheodoliteError
-from theodolite.laser.angles import AngleError, tracking_window
+from theodolite.laser.angles import AngleError, raw_angle, tracking_window
 from theodolite.laser.feed_server import serve
-from theodolite.laser.frames import LASER_NAMES, Capture, CommandEncoder
+from theodolite.laser.frames import (
+    LASER_NAMES,
+    Capture,
+    CcpuFrameReader,
+    CommandEncoder,
+    Frame,
+    Status,
+)
 from theodolite.laser.pipeline import EstimatorSettings, FixQueue, Pipeline, TextSink
 from theodolite.laser.reader import PortReader
 from theodolite.laser.session_log import SessionLog
@@ -34,7 +42,9 @@ if TYPE_CHECKING:
 
 TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
 TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
-REACQUIRE_AFTER_EMPTY = 2  # tracking windows of one laser served running without a hit
+REACQUIRE_AFTER_EMPTY = 5  # a laser's tracking windows served running empty: acquire again
+WIDEN_DEG_PER_REV = 0.5  # a lost laser's window, each side, per revolution (100 mm/s at 1 m)
+WIDEN_MAX_DEG = 10.0  # the widening's cap: wider windows would overlap each other's often
 TRACK_STATS_EVERY_S = 10.0  # frame statistics this often during a session
 WAIT_STEP_S = 0.5  # without a live view: how often the session drains the view, checks the clock
 READER_JOIN_S = 2.0  # how long the end of a session waits for the reader thread
@@ -105,18 +115,63 @@ class SessionResult:
     summary: str  # Pipeline.summary() at the end
     error: str | None = None  # why the port stopped, when it failed (one line)
     interrupted: bool = False  # Ctrl-C ended the session
+    command_errors: int | None = None  # the CCPU's count of refused commands, last STATUS
+    new_command_errors: int = 0  # how much that count grew during the session
+
+    @property
+    def command_warning(self) -> str | None:
+        """One line when the CCPU refused commands during the session, else None."""
+        if not self.new_command_errors:
+            return None
+        return (
+            f"warning: the CCPU refused {self.new_command_errors} of the host's commands during "
+            "the session (corrupted on the line: check the cable, the baud rate and the ground)"
+        )
+
+
+class StatusWatch(CcpuFrameReader):
+    """The CCPU frame reader of a session, also following STATUS's `command_errors`: the
+    CCPU's count of the commands it refused (bad CRC, stuffing, length, type or value), an
+    8-bit counter that wraps, so the growth is summed from one STATUS to the next."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.last_errors: int | None = None  # the count in the last STATUS
+        self.new_errors = 0  # how much it grew since the session's first STATUS
+
+    def feed(self, data: bytes) -> list[Frame]:
+        frames = super().feed(data)
+        for frame in frames:
+            if isinstance(frame, Status):
+                if self.last_errors is not None:
+                    self.new_errors += (frame.command_errors - self.last_errors) % 0x100
+                self.last_errors = frame.command_errors
+        return frames
+
+    def summary(self) -> str:
+        if self.last_errors is None:
+            return ", no STATUS from the CCPU"
+        return f", {self.last_errors} commands refused by the CCPU ({self.new_errors} new)"
 
 
 class WindowFollower:
     """Tracking mode in closed loop. The CCPU acquires first (a revolution per laser: its
     tracking windows are empty after reset); every capture that hit aims its laser's next
     window at its pulses plus a margin (SET_WINDOW back to the CCPU), and once every laser
-    has a window the CCPU is switched to tracking. A laser whose tracking window is served
-    twice running without a hit (the receiver moved out, or was blocked) sends the CCPU back
-    to acquisition; once is not enough, since the switch to tracking can come while a window
-    is already open and its pulse is then cut. A window the CCPU could not serve in time
+    has a window the CCPU is switched to tracking. A window the CCPU could not serve in time
     (MISSED: another laser's window overlapped it) keeps its window. Runs on the reader
-    thread, as Pipeline.on_capture."""
+    thread, as Pipeline.on_capture.
+
+    Losing the receiver (out of view, blocked) keeps each laser's last hit: a tracking window
+    served without a hit is aimed at that hit again, widened by WIDEN_DEG_PER_REV for every
+    revolution since (the motion the receiver may have made), so a receiver that comes back
+    where it left is tracked at once. A laser whose window is served REACQUIRE_AFTER_EMPTY
+    times running without a hit starts an acquisition cycle (the receiver may have moved
+    elsewhere). In it, a hit inside its laser's widened last window means the receiver came
+    back: the CCPU tracks the kept windows again at once; a hit outside it means the receiver
+    moved: the kept windows are dropped and acquisition goes on until every laser has a new
+    one. A cycle with no hit at all (a window per laser) goes back to tracking the kept
+    windows, so the two alternate until the receiver is found."""
 
     def __init__(
         self,
@@ -130,32 +185,94 @@ class WindowFollower:
         self.margin_deg = margin_deg
         self.commands = commands or CommandEncoder()
         self.tracking = False  # the CCPU was told to track
-        self._aimed: set[int] = set()  # lasers with a window since the last acquisition
-        self._empty: dict[int, int] = {}  # per laser: tracking windows served without a hit
+        self._last: dict[int, Capture] = {}  # per laser: the hit its window is aimed at
+        self._fresh: set[int] = set()  # lasers hit since the last acquisition began
+        self._empty: dict[int, int] = {}  # per laser: tracking windows served running empty
+        self._lost_revs: dict[int, int] = {}  # per laser: revolutions since its last hit
+        self._searched = 0  # acquisition windows without a hit in this acquisition
 
     def start(self) -> None:
         self.port.write(self.commands.set_mode("acquisition"))
 
+    def margin_for(self, laser: int) -> float:
+        """The window's margin (deg): the base one, widened for every revolution lost."""
+        lost = self._lost_revs.get(laser, 0)
+        return self.margin_deg + min(WIDEN_DEG_PER_REV * lost, WIDEN_MAX_DEG)
+
     def __call__(self, capture: Capture) -> None:
-        if not capture.hit:
-            if self.tracking and not capture.has("MISSED"):
-                self._empty[capture.laser] = self._empty.get(capture.laser, 0) + 1
-                if self._empty[capture.laser] >= REACQUIRE_AFTER_EMPTY:
-                    self.tracking = False
-                    self._aimed.clear()
-                    self._empty.clear()
-                    self.port.write(self.commands.set_mode("acquisition"))
+        if capture.hit:
+            self._hit(capture)
+        elif capture.has("TRACKING"):
+            self._empty_window(capture)
+        else:
+            self._empty_acquisition()
+
+    def _hit(self, capture: Capture) -> None:
+        laser = capture.laser
+        kept = laser in self._last and laser not in self._fresh and not self.tracking
+        back = kept and self._inside_last(capture)
+        self._lost_revs.pop(laser, None)
+        self._empty.pop(laser, None)
+        if not self._aim(capture, self.margin_deg):
             return
-        self._empty.pop(capture.laser, None)
+        if kept and not back:  # the receiver moved: the other kept windows are stale
+            self._last = {i: c for i, c in self._last.items() if i in self._fresh}
+        self._last[laser] = capture
+        self._fresh.add(laser)
+        if not self.tracking and len(self._last) == len(LASER_NAMES):
+            self._track()
+
+    def _empty_window(self, capture: Capture) -> None:
+        laser = capture.laser
+        if not self.tracking or capture.has("MISSED"):
+            return
+        self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
+        self._empty[laser] = self._empty.get(laser, 0) + 1
+        if self._empty[laser] >= REACQUIRE_AFTER_EMPTY:
+            self._acquire()
+        elif laser in self._last:
+            self._aim(self._last[laser], self.margin_for(laser))
+
+    def _empty_acquisition(self) -> None:
+        if self.tracking or not set(self._last) - self._fresh:
+            return  # nothing kept to go back to: plain acquisition
+        for laser in self._last:
+            self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
+        self._searched += 1
+        if self._searched >= len(LASER_NAMES):
+            for laser, capture in self._last.items():
+                self._aim(capture, self.margin_for(laser))
+            self._track()
+
+    def _inside_last(self, capture: Capture) -> bool:
+        """Whether the hit lies within its laser's last window, widened (deg on the circle)."""
         try:
-            lo, hi = tracking_window(capture, self.setup, self.margin_deg)
+            now = raw_angle(capture, self.setup)
+            then = raw_angle(self._last[capture.laser], self.setup)
         except AngleError:
-            return
+            return False
+        apart = abs(math.degrees((now - then + math.pi) % (2 * math.pi) - math.pi))
+        return apart <= self.margin_for(capture.laser)
+
+    def _aim(self, capture: Capture, margin_deg: float) -> bool:
+        try:
+            lo, hi = tracking_window(capture, self.setup, margin_deg)
+        except AngleError:
+            return False
         self.port.write(self.commands.set_window(capture.laser, lo, hi))
-        self._aimed.add(capture.laser)
-        if not self.tracking and len(self._aimed) == len(LASER_NAMES):
-            self.tracking = True
-            self.port.write(self.commands.set_mode("tracking"))
+        return True
+
+    def _acquire(self) -> None:
+        self.tracking = False
+        self._fresh.clear()
+        self._empty.clear()
+        self._searched = 0
+        self.port.write(self.commands.set_mode("acquisition"))
+
+    def _track(self) -> None:
+        self.tracking = True
+        self._empty.clear()
+        self.port.write(self.commands.set_mode("tracking"))
 
 
 def run_session(
@@ -171,11 +288,15 @@ def run_session(
 
     With an interactive `view` its GUI loop runs on the calling thread; a non-interactive one
     (a PNG at the end) is kept drained. `pipeline.view_queue` must exist when `view` is given.
-    on_stats gets Pipeline.summary() every stats_every_s; the final one is in the result."""
+    on_stats gets the summary (Pipeline.summary() and the CCPU's refused commands, StatusWatch)
+    every stats_every_s; the final one is in the result."""
     settings = settings or SessionSettings()
     fixes: FixQueue | None = pipeline.view_queue
     if view is not None and fixes is None:
         raise SessionError("a live view needs a pipeline opened with Outputs(view=True)")
+    if not isinstance(pipeline.reader, StatusWatch):
+        pipeline.reader = StatusWatch()  # before the first byte: the session's frames only
+    watch = pipeline.reader
     commands = CommandEncoder()
     if settings.mode == "tracking":
         follower = WindowFollower(port, pipeline.setup, settings.window_margin_deg, commands)
@@ -190,14 +311,21 @@ def run_session(
         if view is not None and fixes is not None and view.interactive:
             _run_view(view, fixes, reader, settings.duration_s)
         else:
-            _wait(reader, pipeline, settings, view, on_stats)
+            _wait(reader, pipeline, watch, settings, view, on_stats)
     except KeyboardInterrupt:
         interrupted = True
     reader.stop()
     reader.join(READER_JOIN_S)
     if view is not None and fixes is not None:
         view.drain(fixes)
-    return SessionResult(pipeline.fixes, pipeline.summary(), reader.error, interrupted)
+    return SessionResult(
+        pipeline.fixes,
+        pipeline.summary() + watch.summary(),
+        reader.error,
+        interrupted,
+        watch.last_errors,
+        watch.new_errors,
+    )
 
 
 def _run_view(
@@ -219,6 +347,7 @@ def _run_view(
 def _wait(
     reader: PortReader,
     pipeline: Pipeline,
+    watch: StatusWatch,
     settings: SessionSettings,
     view: LiveView | None,
     on_stats: Callable[[str], None] | None,
@@ -229,7 +358,7 @@ def _wait(
         if view is not None and pipeline.view_queue is not None:
             view.drain(pipeline.view_queue)  # keep the queue short
         if on_stats is not None and time.monotonic() - shown > settings.stats_every_s:
-            on_stats(pipeline.summary())
+            on_stats(pipeline.summary() + watch.summary())
             shown = time.monotonic()
         if end is not None and time.monotonic() > end:
             break
