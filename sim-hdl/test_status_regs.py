@@ -1,6 +1,6 @@
 """status_regs: a STATUS is due after reset, once a period, after an accepted command, on
-request and on a stall change; taking it snapshots the faults seen since the last one and clears
-them; the counters count."""
+request and on a stall or stuck-photodiode change; taking it snapshots the faults seen since the
+last one and clears them; the counters count."""
 
 from __future__ import annotations
 
@@ -28,6 +28,8 @@ class TB:
             "status_request",
             "take",
             "dropped",
+            "window_end",
+            "photo_lit",
         ):
             getattr(dut, name).value = 0
 
@@ -99,6 +101,33 @@ async def faults_are_sticky_until_taken(dut):
     await reset(dut)
     await RisingEdge(dut.clk)
     assert int(dut.due.value) == 1 and int(dut.frames_dropped.value) == 0
+
+
+@cocotb.test()
+async def a_photodiode_lit_as_a_window_closes_is_stuck_until_one_closes_dark(dut):
+    tb = TB(dut)
+    await reset(dut)
+    await tb.take()
+    await FallingEdge(dut.clk)
+    dut.photo_lit.value = 0b1000  # lit between windows: not looked at
+    await tb.microseconds(PERIOD_US)
+    assert await tb.take() == 0
+    await FallingEdge(dut.clk)
+    dut.photo_lit.value = 0b0100
+    await tb.pulse("window_end")
+    assert int(dut.due.value) == 1  # the change is reported at once
+    assert await tb.take() == bits("PHOTO_STUCK_2")
+    await tb.pulse("window_end")  # still lit: no change, no extra STATUS
+    assert int(dut.due.value) == 0
+    await tb.microseconds(PERIOD_US)
+    assert await tb.take() == bits("PHOTO_STUCK_2")  # a state: reported while it lasts
+    await FallingEdge(dut.clk)
+    dut.photo_lit.value = 0
+    await tb.microseconds(PERIOD_US)
+    assert await tb.take() == bits("PHOTO_STUCK_2")  # dark, but no window has closed yet
+    await tb.pulse("window_end")
+    assert int(dut.due.value) == 1
+    assert await tb.take() == 0
 
 
 @pytest.mark.hdl

@@ -17,7 +17,9 @@ module ccpu_top #(
     parameter integer STATUS_PERIOD_US = 100_000,
     parameter integer DEFAULT_TIMEOUT_US = 250_000,
     parameter integer DEFAULT_GLITCH = 4,
-    parameter integer DRAIN_STEPS = 1024
+    // a pulse still open when its window closes is waited for this many steps at most (a
+    // sixteenth of a revolution: every beam's pulse is far shorter, a stuck photodiode is not)
+    parameter integer DRAIN_STEPS = COUNTS_PER_REV / 16
 ) (
     input  wire              clk,
     input  wire              rst,
@@ -118,7 +120,8 @@ module ccpu_top #(
     );
 
     // ------------------------------------------------------------ inputs
-    // encoders use levels, beam-breaks rises, photodiodes both edges: the rest is unused
+    // encoders use levels, beam-breaks rises, photodiodes both edges and levels (STATUS's
+    // PHOTO_STUCK): the rest is unused
     /* verilator lint_off UNUSEDSIGNAL */
     wire [IN_W-1:0] in_level;
     wire [IN_W-1:0] in_rise;
@@ -334,10 +337,11 @@ module ccpu_top #(
     wire        wr_commit;
     wire [6:0]  wr_len;
 
-    status_regs #(.LASERS(LASERS), .STATUS_PERIOD_US(STATUS_PERIOD_US)) status (
+    status_regs #(.LASERS(LASERS), .PHOTOS(PHOTOS), .STATUS_PERIOD_US(STATUS_PERIOD_US)) status (
         .clk(clk), .rst(rsts[R_STATUS]), .tick_us(tick_us), .stalled(stalled),
         .illegal(illegal), .cmd_ok(cmd_ok), .cmd_error(cmd_error),
         .status_request(status_request), .take(status_take), .dropped(capture_drop),
+        .window_end(frame_start), .photo_lit(in_level[3*LASERS +: PHOTOS]),
         .due(status_due), .faults(status_faults), .cmds_ok(cmds_ok), .cmd_errors(cmd_errors),
         .frames_dropped(frames_dropped)
     );

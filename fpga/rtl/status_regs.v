@@ -2,11 +2,16 @@
 `default_nettype none
 
 // STATUS bookkeeping: when the next STATUS is due, and what it reports. A STATUS is due once a
-// period, after every accepted command, on request and when a motor's stall state changes;
-// the faults seen since the last STATUS are kept as sticky bits and snapshotted (faults) when
-// the frame writer takes the STATUS (take), then cleared. The counters wrap at 255.
+// period, after every accepted command, on request and when a motor's stall state or a
+// photodiode's stuck state changes; the faults seen since the last STATUS are kept as sticky
+// bits and snapshotted (faults) when the frame writer takes the STATUS (take), then cleared.
+// The counters wrap at 255. A photodiode lit as a window closes is stuck (PHOTO_STUCK_p): the
+// sequencer drains every pulse that opened in the window before it closes it, so what is lit
+// then has been lit past the drain, longer than any beam's pulse; the state is sampled at
+// each window's end (window_end), so it clears at the first window that ends with it dark.
 module status_regs #(
     parameter integer LASERS = 3,
+    parameter integer PHOTOS = 4,  // STATUS has PHOTO_STUCK bits for the first four
     parameter integer STATUS_PERIOD_US = 100_000
 ) (
     input  wire              clk,
@@ -19,6 +24,8 @@ module status_regs #(
     input  wire              status_request,
     input  wire              take,      // strobe: the writer starts a STATUS from faults
     input  wire              dropped,   // strobe: the writer dropped a CAPTURE (queue full)
+    input  wire              window_end,  // strobe: a window closed (its CAPTURE starts)
+    input  wire [PHOTOS-1:0] photo_lit,   // the photodiodes' filtered levels
 
     output wire              due,
     output wire [15:0]       faults,    // the snapshot for the STATUS being written
@@ -49,6 +56,8 @@ module status_regs #(
     reg [15:0]         faults_reg = 16'd0;
     reg                poke_reg = 1'b0;       // a command, a request or a stall change
     reg                timer_end_reg = 1'b0;  // the timer is at its last microsecond
+    localparam integer SP = (PHOTOS < 4) ? PHOTOS : 4;  // photodiodes with a STATUS bit
+    reg [SP-1:0]       stuck_reg = {SP{1'b0}};    // lit as the last window closed
 
     assign due = state_reg == S_DUE;
     assign faults = faults_reg;
@@ -81,7 +90,9 @@ module status_regs #(
         // both registered, so a STATUS is due a clock after its cause (the timer moves once a
         // microsecond, so its end is known long before the tick)
         timer_end_reg <= (timer_reg == STATUS_PERIOD_US[STATUS_W-1:0] - 1'b1);
-        poke_reg <= cmd_ok || status_request || stalled != stalled_seen_reg;
+        poke_reg <= cmd_ok || status_request || stalled != stalled_seen_reg
+                    || (window_end && photo_lit[SP-1:0] != stuck_reg);
+        if (window_end) stuck_reg <= photo_lit[SP-1:0];
         if (tick_us) timer_reg <= timer_end_reg ? {STATUS_W{1'b0}} : timer_reg + 1'b1;
         if (dropped) begin
             dropped_reg <= dropped_reg + 8'd1;
@@ -93,6 +104,7 @@ module status_regs #(
             faults_reg[LASERS +: LASERS] <= illegal_sticky_reg | illegal;
             faults_reg[CCPU_FAULT_BIT_FRAME_DROPPED[3:0]] <= dropped_sticky_reg;
             faults_reg[CCPU_FAULT_BIT_COMMAND_ERROR[3:0]] <= cmd_err_sticky_reg;
+            faults_reg[CCPU_FAULT_BIT_PHOTO_STUCK_0[3:0] +: SP] <= stuck_reg;
             illegal_sticky_reg <= {LASERS{1'b0}};
             dropped_sticky_reg <= 1'b0;
             cmd_err_sticky_reg <= 1'b0;
@@ -100,6 +112,7 @@ module status_regs #(
         if (rst) begin
             timer_reg <= {STATUS_W{1'b0}};
             stalled_seen_reg <= {LASERS{1'b0}};
+            stuck_reg <= {SP{1'b0}};
             illegal_sticky_reg <= {LASERS{1'b0}};
             dropped_sticky_reg <= 1'b0;
             cmd_err_sticky_reg <= 1'b0;
@@ -142,6 +155,17 @@ module status_regs #(
         if (!f_rst_q) assert (stalled_seen_reg == f_stalled_q);
     end
     always @(*) cover (f_past_valid && period_end);
+
+    // PHOTO_STUCK: the state is the photodiodes' levels at the last window's end, and a STATUS
+    // reports the state of the clock it is taken in
+    reg [SP-1:0] f_lit_at_end = {SP{1'b0}};
+    always @(posedge clk) begin
+        if (rst) f_lit_at_end <= {SP{1'b0}};
+        else if (window_end) f_lit_at_end <= photo_lit[SP-1:0];
+    end
+    always @(*) if (f_past_valid) assert (stuck_reg == f_lit_at_end);
+    always @(posedge clk) if (f_past_valid && $past(take))
+        assert (faults[CCPU_FAULT_BIT_PHOTO_STUCK_0[3:0] +: SP] == $past(f_lit_at_end));
 `endif
 
 endmodule

@@ -102,8 +102,8 @@ def scenarios() -> list[Scenario]:
         Scenario(
             "photo-stuck-high-2",
             [{"kind": "stuck_high", "photo": 2, **w}],
-            "photo_dark",
-            args={"photo": 2},
+            "photo_stuck",
+            args={"photo": 2, "bit": "PHOTO_STUCK_2"},
         )
     )
     out.append(
@@ -157,6 +157,28 @@ def _hang(r, end: float) -> str | None:
     return f"captures stopped for {gap:.2f} revolutions" if gap > HANG_REVS else None
 
 
+def _revs(x: float | None) -> str:
+    return "never" if x is None else f"{x:.2f}"
+
+
+def _status_bit(r, bit: str, off: float, problems: list[str]):
+    """When STATUS bit `bit` was first raised after ON and first clear after `off`
+    (revolutions after each), with a problem for every bound it misses."""
+    seen = [s["rev"] for s in _statuses(r) if bit in s["faults"]]
+    during = [t for t in seen if ON <= t]
+    raised = during[0] - ON if during else None
+    after = [s["rev"] for s in _statuses(r) if s["rev"] >= off and bit not in s["faults"]]
+    cleared = after[0] - off if after else None
+    late = [t for t in seen if t >= off + CLEAR_REVS]
+    if raised is None or raised > RAISE_REVS:
+        problems.append(f"{bit} not raised within {RAISE_REVS:g} revolutions")
+    if cleared is None or cleared > CLEAR_REVS or late:
+        problems.append(f"{bit} not cleared within {CLEAR_REVS:g} revolutions")
+    if [t for t in seen if t < ON]:
+        problems.append(f"{bit} before the fault")
+    return raised, cleared
+
+
 def evaluate(sc: Scenario, r: dict, clean: dict) -> Verdict:
     problems: list[str] = []
     notes: list[str] = []
@@ -192,26 +214,15 @@ def evaluate(sc: Scenario, r: dict, clean: dict) -> Verdict:
         elif r["probed"] and r["direction_changes"] == 0:
             problems.append("the decoders never changed direction: the filter ate the glitch")
     elif sc.check == "status_bit":
-        bit = sc.args["bit"]
-        seen = [s["rev"] for s in _statuses(r) if bit in s["faults"]]
-        during = [t for t in seen if ON <= t]
-        raised = during[0] - ON if during else None
-        after = [s["rev"] for s in _statuses(r) if s["rev"] >= off and bit not in s["faults"]]
-        cleared = after[0] - off if after else None
-        late = [t for t in seen if t >= off + CLEAR_REVS]
-        if raised is None or raised > RAISE_REVS:
-            problems.append(f"{bit} not raised within {RAISE_REVS:g} revolutions")
-        if cleared is None or cleared > CLEAR_REVS or late:
-            problems.append(f"{bit} not cleared within {CLEAR_REVS:g} revolutions")
-        early = [t for t in seen if t < ON]
-        if early:
-            problems.append(f"{bit} before the fault")
-    elif sc.check in ("photo_dark", "reflection"):
+        raised, cleared = _status_bit(r, sc.args["bit"], off, problems)
+    elif sc.check in ("photo_dark", "photo_stuck", "reflection"):
+        if sc.check == "photo_stuck":  # the STATUS bit, and its captures as a dark one's
+            bit_revs = _status_bit(r, sc.args["bit"], off, problems)
         p = sc.args.get("photo", 2)
         lit = {c["laser"] for c in _captures(clean) if c["pulses"][p] > 0}
 
         def shows(c):
-            return c["pulses"][p] == 0 if sc.check == "photo_dark" else "REFLECTION" in c["flags"]
+            return "REFLECTION" in c["flags"] if sc.check == "reflection" else c["pulses"][p] == 0
 
         caps = [c for c in _captures(r) if c["laser"] in lit]
         on_caps = [c["rev"] - ON for c in caps if c["rev"] >= ON and shows(c)]
@@ -224,6 +235,9 @@ def evaluate(sc: Scenario, r: dict, clean: dict) -> Verdict:
             problems.append(f"photodiode {p} not reported within {RAISE_REVS:g} revolutions")
         if cleared is None or cleared > CLEAR_REVS or wrong_after:
             problems.append(f"photodiode {p} not back within {CLEAR_REVS:g} revolutions")
+        if sc.check == "photo_stuck":
+            notes.append(f"its pulses 0 / back {_revs(raised)} / {_revs(cleared)}")
+            raised, cleared = bit_revs
     elif sc.check == "reacquire":
         fixes = r["fixes"]
         during = [f for f in fixes if on + 1.0 <= f[0] < off]

@@ -5,12 +5,12 @@ from theodolite.protocol.schema import Field, Layout, Message, Protocol
 PROTOCOL = Protocol(
     name='ccpu',
     major=2,
-    minor=0,
+    minor=1,
     max_payload=96,
     reply_flag=0x00,
     enums={
         'mode': {'IDLE': 0, 'ACQUISITION': 1, 'TRACKING': 2},
-        'fault_bit': {'STALL_A': 0, 'STALL_C': 1, 'STALL_D': 2, 'ILLEGAL_A': 3, 'ILLEGAL_C': 4, 'ILLEGAL_D': 5, 'FRAME_DROPPED': 6, 'COMMAND_ERROR': 7},
+        'fault_bit': {'STALL_A': 0, 'STALL_C': 1, 'STALL_D': 2, 'ILLEGAL_A': 3, 'ILLEGAL_C': 4, 'ILLEGAL_D': 5, 'FRAME_DROPPED': 6, 'COMMAND_ERROR': 7, 'PHOTO_STUCK_0': 8, 'PHOTO_STUCK_1': 9, 'PHOTO_STUCK_2': 10, 'PHOTO_STUCK_3': 11},
         'capture_flag': {'STALL': 0, 'NO_HIT': 1, 'REFLECTION': 2, 'MISSED': 3, 'TRACKING': 4, 'ILLEGAL': 5, 'DRAIN_CUT': 6},
     },
     messages=(
@@ -93,5 +93,5 @@ PROTOCOL = Protocol(
             None,
         ),
     ),
-    schema_hash=0x8CB0DB7A,
+    schema_hash=0x8EE1ED1B,
 )
