@@ -17,6 +17,7 @@ from theodolite.laser.angles import tracking_window
 from theodolite.laser.frames import CAPTURE_FLAGS, Capture, CcpuFrameReader
 from theodolite.laser.session import (
     REACQUIRE_AFTER_EMPTY,
+    RESEND_MODE_AFTER,
     TRACK_WINDOW_MARGIN_DEG,
     WIDEN_DEG_PER_REV,
     WindowFollower,
@@ -112,9 +113,12 @@ def test_an_empty_window_is_aimed_at_the_last_hit_widened_per_revolution_and_a_m
     a = captures(HERE)[0]
     follower(empty(0, TRACKING | MISSED))  # not served: no revolution lost, nothing sent
     assert port.sent() == []
-    for lost in range(1, REACQUIRE_AFTER_EMPTY):
-        follower(empty(0))
-        assert port.sent() == [window(a, TRACK_WINDOW_MARGIN_DEG + WIDEN_DEG_PER_REV * lost)]
+    c, d = captures(HERE)[1:]
+    for lost in range(1, REACQUIRE_AFTER_EMPTY):  # A's photodiodes blocked, C and D hit
+        for cap in (empty(0), tracked(c), tracked(d)):
+            follower(cap)
+        widened = window(a, TRACK_WINDOW_MARGIN_DEG + WIDEN_DEG_PER_REV * lost)
+        assert port.sent() == [widened, window(c), window(d)]
     assert follower.tracking  # out of view for a while: no acquisition yet
     follower(tracked(a))  # back where it left: the base margin again, still tracking
     assert port.sent() == [window(a)] and follower.tracking
@@ -202,3 +206,23 @@ def test_a_session_reports_the_ccpus_refused_commands_and_warns_when_they_grew()
     assert noisy.summary.endswith(", 1 commands refused by the CCPU (3 new)")
     assert (noisy.command_errors, noisy.new_command_errors) == (1, 3)
     assert noisy.command_warning.startswith("warning: the CCPU refused 3 of the host's commands")
+
+
+def test_a_mode_or_window_the_ccpu_refused_is_sent_again():
+    follower, port = tracking_follower()
+    a, c, d = captures(HERE)
+    for _ in range(2):  # acquisition captures: the SET_MODE tracking was refused
+        follower(a)
+    assert port.sent() == [window(a)] * 2
+    follower(a)
+    assert port.sent() == [("mode", "tracking"), window(a)]
+    for cap in (c, d) * 3:  # tracking: no capture from A while C and D give 3 revolutions
+        follower(tracked(cap))
+    assert port.sent() == [window(cap) for cap in (c, d, c, d, c, a, d)]
+    for _ in range(2):
+        follower(tracked(c))
+    assert ("window", 0) not in [x[:2] for x in port.sent()]
+    lose(follower, port)
+    for _ in range(RESEND_MODE_AFTER):  # tracking captures: the SET_MODE acquisition refused
+        follower(empty(1))
+    assert port.sent() == [("mode", "acquisition")] and not follower.tracking

@@ -45,6 +45,8 @@ TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on e
 REACQUIRE_AFTER_EMPTY = 5  # a laser's tracking windows served running empty: acquire again
 WIDEN_DEG_PER_REV = 0.5  # a lost laser's window, each side, per revolution (100 mm/s at 1 m)
 WIDEN_MAX_DEG = 10.0  # the widening's cap: wider windows would overlap each other's often
+RESEND_MODE_AFTER = 3  # captures running of the other mode than commanded: SET_MODE again
+RESEND_WINDOW_REVS = 3  # tracking: revolutions of captures with none from a laser: its window
 TRACK_STATS_EVERY_S = 10.0  # frame statistics this often during a session
 WAIT_STEP_S = 0.5  # without a live view: how often the session drains the view, checks the clock
 READER_JOIN_S = 2.0  # how long the end of a session waits for the reader thread
@@ -171,7 +173,13 @@ class WindowFollower:
     back: the CCPU tracks the kept windows again at once; a hit outside it means the receiver
     moved: the kept windows are dropped and acquisition goes on until every laser has a new
     one. A cycle with no hit at all (a window per laser) goes back to tracking the kept
-    windows, so the two alternate until the receiver is found."""
+    windows, so the two alternate until the receiver is found.
+
+    A command the CCPU refused (corrupted on the line; STATUS counts it) is sent again: the
+    mode after RESEND_MODE_AFTER captures running of the other mode (after a switch the CCPU
+    ends the window it is in), a laser's window when the others gave RESEND_WINDOW_REVS
+    revolutions of captures while tracking and it none (its window may be the empty one of a
+    reset)."""
 
     def __init__(
         self,
@@ -190,6 +198,8 @@ class WindowFollower:
         self._empty: dict[int, int] = {}  # per laser: tracking windows served running empty
         self._lost_revs: dict[int, int] = {}  # per laser: revolutions since its last hit
         self._searched = 0  # acquisition windows without a hit in this acquisition
+        self._other_mode = 0  # captures running of the other mode than commanded
+        self._quiet: dict[int, int] = {}  # tracking: others' captures since a laser's last
 
     def start(self) -> None:
         self.port.write(self.commands.set_mode("acquisition"))
@@ -200,6 +210,7 @@ class WindowFollower:
         return self.margin_deg + min(WIDEN_DEG_PER_REV * lost, WIDEN_MAX_DEG)
 
     def __call__(self, capture: Capture) -> None:
+        self._resend_refused(capture)
         if capture.hit:
             self._hit(capture)
         elif capture.has("TRACKING"):
@@ -244,6 +255,27 @@ class WindowFollower:
                 self._aim(capture, self.margin_for(laser))
             self._track()
 
+    def _resend_refused(self, capture: Capture) -> None:
+        if capture.has("TRACKING") == self.tracking:
+            self._other_mode = 0
+        else:
+            self._other_mode += 1
+            if self._other_mode >= RESEND_MODE_AFTER:
+                self._other_mode = 0
+                mode = "tracking" if self.tracking else "acquisition"
+                self.port.write(self.commands.set_mode(mode))
+        if not self.tracking:
+            self._quiet.clear()
+            return
+        self._quiet[capture.laser] = 0
+        for laser, last in self._last.items():
+            if laser == capture.laser:
+                continue
+            self._quiet[laser] = self._quiet.get(laser, 0) + 1
+            if self._quiet[laser] >= RESEND_WINDOW_REVS * (len(LASER_NAMES) - 1):
+                self._quiet[laser] = 0
+                self._aim(last, self.margin_for(laser))
+
     def _inside_last(self, capture: Capture) -> bool:
         """Whether the hit lies within its laser's last window, widened (deg on the circle)."""
         try:
@@ -264,6 +296,7 @@ class WindowFollower:
 
     def _acquire(self) -> None:
         self.tracking = False
+        self._other_mode = 0
         self._fresh.clear()
         self._empty.clear()
         self._searched = 0
@@ -271,6 +304,7 @@ class WindowFollower:
 
     def _track(self) -> None:
         self.tracking = True
+        self._other_mode = 0
         self._empty.clear()
         self.port.write(self.commands.set_mode("tracking"))
 
