@@ -170,6 +170,8 @@ def test_power_cut_campaign_small_leaves_old_or_new_weights(firmware_build):
     result = _campaign("power-cuts").run(10, "small")
     assert result.failures == 0, result.failed
     assert result.figures["power_cuts"] == 6 and result.figures["torn"] == 0
+    rows = dict(result.rows)
+    assert rows["SET_CORRECTION cuts by cycle"] == "1" and rows["SET_CORRECTION torn"] == "0"
 
 
 # ------------------------------------------------------------------ regressions
@@ -296,7 +298,26 @@ def test_a_commit_the_cut_missed_is_read_back_though_the_next_request_reuses_its
     finally:
         session.close()
     assert not failed and not cut and not torn, detail
-    assert "new set" in detail
+    assert "new record" in detail
+
+
+@pytest.mark.avr
+def test_a_correction_commit_cut_midway_reads_back_the_old_correction(firmware_build):
+    """Campaign 2 on the correction record: cut after 41 of its 82 byte writes, the board
+    boots with the old correction (slot, sequence, every table entry), the weights as they
+    were, and the host decoder of the EEPROM file picks the same slot."""
+    from theodolite.dev.reliability import campaign_power_cuts as pc
+
+    seed = pc.CORR_EVERY * 4 * 40 + pc.CORR_EVERY - 1
+    assert pc.is_correction(seed) and pc.cut_point(seed, span=1) == ("write", 41)
+    session = pc.Session()
+    try:
+        old = session.state
+        failed, detail, cut, torn, written = pc.run_cut(session, seed, set())
+    finally:
+        session.close()
+    assert not failed and cut and not torn and written == 41, detail
+    assert "old record (SLOT_A seq 1)" in detail and session.state == old
 
 
 @pytest.mark.avr

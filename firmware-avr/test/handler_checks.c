@@ -1,7 +1,7 @@
 /*
  * Host checks of request handling (handler.c) with a fake device: every request kind, every
  * bad-input error code, weights through float32 both ways, and no EEPROM write from a
- * refused SET_WEIGHTS; plus the ambient rejection of sampling.c. Prints "ok N checks" or the
+ * refused SET_WEIGHTS or SET_CORRECTION (a commit writes its own slot only); plus the ambient rejection of sampling.c. Prints "ok N checks" or the
  * failures; exits 1 on failure.
  */
 #include <math.h>
@@ -126,6 +126,76 @@ static void bad_requests_get_distinct_errors(void)
     check(error_code(out, n) == MONA_ERROR_OUT_OF_RANGE && emitted == 0xFF, "EMIT mode 3", out[3]);
 }
 
+static mona_set_correction_to_device_t correction_body(uint8_t flags, uint16_t gain, int16_t h)
+{
+    mona_set_correction_to_device_t b;
+    memset(&b, 0, sizeof b);
+    b.flags = flags;
+    b.emitter_gain = gain;
+    for (int i = 0; i < 9; i++) {
+        b.range_h[i] = h;
+        b.gain_g[i] = (int8_t)(i - 4);
+    }
+    b.bearing_c[44] = -128;
+    return b;
+}
+
+static void corrections_are_checked_before_any_write(void)
+{
+    device_t dev = boot_device(1);
+    uint8_t out[MONA_MAX_PAYLOAD], before[sizeof ee];
+    memcpy(before, ee, sizeof ee);
+    const mona_set_correction_to_device_t bad[] = {
+        correction_body(2, 16384, 100),    correction_body(4, 16384, 100),
+        correction_body(0xFF, 16384, 100), correction_body(3, 0, 100),
+        correction_body(1, 16384, -1),     correction_body(0, 1, -32768),
+    };
+    for (unsigned k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        uint8_t n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &bad[k], sizeof bad[k], out);
+        check(error_code(out, n) == MONA_ERROR_OUT_OF_RANGE, "SET_CORRECTION refusal", (long)k);
+    }
+    mona_set_correction_to_device_t one_negative = correction_body(3, 16384, 100);
+    one_negative.range_h[8] = -1;
+    uint8_t n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &one_negative, sizeof one_negative,
+                    out);
+    check(error_code(out, n) == MONA_ERROR_OUT_OF_RANGE, "the last H node negative", out[3]);
+    mona_set_correction_to_device_t good = correction_body(3, 16384, 32767);
+    n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &good, sizeof good - 1, out);
+    check(error_code(out, n) == MONA_ERROR_BAD_LENGTH, "short SET_CORRECTION", out[3]);
+    uint16_t every = 5;
+    run(&dev, MONA_STREAM_TO_DEVICE_TYPE, &every, 2, out);
+    n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &good, sizeof good, out);
+    check(error_code(out, n) == MONA_ERROR_BUSY, "SET_CORRECTION while streaming is BUSY", out[3]);
+    every = 0;
+    run(&dev, MONA_STREAM_TO_DEVICE_TYPE, &every, 2, out);
+    check(memcmp(before, ee, sizeof ee) == 0 && dev.corr.status == MONA_WEIGHT_STATUS_DEFAULTS,
+          "refused corrections leave EEPROM untouched", dev.corr.status);
+
+    const mona_set_correction_to_device_t ends[] = {correction_body(0, 1, 0), good,
+                                                    correction_body(1, 0xFFFF, 32767)};
+    for (unsigned k = 0; k < sizeof ends / sizeof ends[0]; k++) {
+        n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &ends[k], sizeof ends[k], out);
+        check(n == 2 + MONA_SET_CORRECTION_TO_HOST_LEN &&
+                  out[0] == MONA_SET_CORRECTION_TO_HOST_TYPE && dev.corr.seq == k + 1,
+              "SET_CORRECTION at the ends of its ranges accepted", (long)k);
+    }
+    for (unsigned i = 0; i < sizeof ee; i++) {
+        int in_slot = (i >= CORR_SLOT_A && i < CORR_SLOT_A + CORR_RECORD_BYTES) ||
+                      (i >= CORR_SLOT_B && i < CORR_SLOT_B + CORR_RECORD_BYTES);
+        if (ee[i] != before[i] && !in_slot) {
+            check(0, "a correction commit writes its slots only", (long)i);
+            return;
+        }
+    }
+    n = run(&dev, MONA_GET_CORRECTION_TO_DEVICE_TYPE, NULL, 0, out);
+    mona_get_correction_to_host_t got;
+    memcpy(&got, out + 2, sizeof got);
+    check(got.flags == 1 && got.emitter_gain == 0xFFFF && got.range_h[8] == 32767 &&
+              got.gain_g[0] == -4 && got.bearing_c[44] == -128 &&
+              got.correction_status == MONA_WEIGHT_STATUS_SLOT_A,
+          "GET_CORRECTION returns the last commit", got.correction_status);
+}
+
 static void weights_round_trip_through_float32(void)
 {
     device_t dev = boot_device(1);
@@ -234,6 +304,7 @@ static void ambient_cancels_in_demodulation(void)
 int main(void)
 {
     bad_requests_get_distinct_errors();
+    corrections_are_checked_before_any_write();
     weights_round_trip_through_float32();
     every_q14_code_survives_float32();
     other_requests();

@@ -105,13 +105,11 @@ def random_correction(rng: random.Random) -> Correction:
     )
 
 
-def correction_fields(corr: Correction, rng: random.Random) -> dict:
-    """SET_CORRECTION's fields for `corr` as MonaClient.set_correction sends them; a fifth of
-    them carry the firmware's own ends of emitter_gain (1, 65535), past the encoder's."""
-    gain = rng.choice((1, 0xFFFF)) if rng.random() < 0.2 else corr.gain_code()
+def correction_fields(corr: Correction) -> dict:
+    """SET_CORRECTION's fields for `corr`, as MonaClient.set_correction sends them."""
     return {
         "flags": corr.flags,
-        "emitter_gain": gain,
+        "emitter_gain": corr.gain_code(),
         "range_h": corr.range_q11,
         "gain_g": corr.gain_q5,
         "bearing_c": corr.bearing_steps,
@@ -121,7 +119,10 @@ def correction_fields(corr: Correction, rng: random.Random) -> dict:
 def request_fields(msg: Message, rng: random.Random) -> dict:
     assert msg.to_device is not None
     if msg.name == "SET_CORRECTION":
-        return correction_fields(random_correction(rng), rng)
+        fields = correction_fields(random_correction(rng))
+        if rng.random() < 0.2:  # the firmware's own ends of emitter_gain, past the encoder's
+            fields["emitter_gain"] = rng.choice((1, 0xFFFF))
+        return fields
     out: dict = {}
     for f in msg.to_device.fields:
         values = [_valid_value(msg, f, rng) for _ in range(f.count)]
