@@ -31,6 +31,7 @@ LSQ_MAX_NFEV = 100  # per trust-region run; a start that needs more is not the b
 DE_POPSIZE = 20
 DE_MAXITER = 300
 DE_TOL = 1e-8
+_MINUS_DEG_PER_RAD = -np.degrees(1.0)  # d(phi in deg) / d(atan2 argument), with its sign
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,10 @@ class _AngularResiduals:
 
     The free scale of eta is removed by pinning one eta (`pinned`) at 1; sensors in `off`
     stay at eta = 0. The vector x holds the other eta, then lambda_2..5 in eta-lambda mode.
+    least_squares asks for the Jacobian at the point whose residuals it has just taken, so the
+    sums of the last point are kept; in eta mode the angles lambda psi are fixed, so their sine
+    and cosine are taken once. Only the Jacobian's free columns are computed. Every value is
+    the same float64 operation as without these shortcuts, so the fit is the same bit for bit.
     """
 
     def __init__(self, angles_deg, intensities, mode: str, pinned: int, off=(), floor=0.0):
@@ -94,6 +99,15 @@ class _AngularResiduals:
         self.off = [i for i in off if i != pinned]
         self.free = [i for i in range(5) if i != pinned and i not in self.off]
         self.floor = floor
+        self._eta = np.ones(5)
+        self._eta[self.off] = 0.0
+        self._s_free = self.s[:, self.free]
+        self._s_free_t = np.ascontiguousarray(self._s_free.T)
+        a = np.ones(5) * PSI_FRONT_RAD  # lambda = 1: eta mode's angles
+        self._trig = (np.sin(a), np.cos(a))
+        # eta mode's Jacobian, transposed: the free sensors' sin and cos as columns
+        self._trig_free = (self._trig[0][self.free][:, None], self._trig[1][self.free][:, None])
+        self._last: tuple[bytes, tuple] | None = None
 
     def pack(self, eta: np.ndarray, lam: np.ndarray) -> np.ndarray:
         eta = np.asarray(eta, dtype=float) / eta[self.pinned]
@@ -102,8 +116,7 @@ class _AngularResiduals:
 
     def unpack(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.free)
-        eta = np.ones(5)
-        eta[self.off] = 0.0
+        eta = self._eta.copy()
         eta[self.free] = x[:n]
         lam = np.ones(5) if self.mode == "eta" else np.concatenate([[1.0], x[n:]])
         return eta, lam
@@ -115,27 +128,44 @@ class _AngularResiduals:
         return low, np.full(n + n_lam, BOUNDS[1])
 
     def _sums(self, x):
+        key = x.tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
         eta, lam = self.unpack(x)
-        a = lam * PSI_FRONT_RAD
-        y = self.s @ (eta * np.sin(a))
-        xx = self.s @ (eta * np.cos(a))
-        return eta, a, y, xx
+        if self.mode == "eta":
+            sin_a, cos_a = self._trig
+        else:
+            a = lam * PSI_FRONT_RAD
+            sin_a, cos_a = np.sin(a), np.cos(a)
+        y = self.s @ (eta * sin_a)
+        xx = self.s @ (eta * cos_a)
+        sums = (eta, sin_a, cos_a, y, xx)
+        self._last = (key, sums)
+        return sums
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        _, _, y, xx = self._sums(x)
-        return model.wrap_deg(self.t - np.degrees(np.arctan2(y, xx)))
+        y, xx = self._sums(x)[3:]
+        return (self.t - np.degrees(np.arctan2(y, xx)) + 180.0) % 360.0 - 180.0  # wrap_deg
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        eta, a, y, xx = self._sums(x)
+        eta, sin_a, cos_a, y, xx = self._sums(x)
         r2 = xx * xx + y * y
-        inv = np.divide(-np.degrees(1.0), r2, out=np.zeros_like(r2), where=r2 > 0)[:, None]
-        d_eta = self.s * (xx[:, None] * np.sin(a) - y[:, None] * np.cos(a)) * inv
+        inv = np.divide(_MINUS_DEG_PER_RAD, r2, out=np.zeros_like(r2), where=r2 > 0)
         if self.mode == "eta":
-            return d_eta[:, self.free]
+            # built transposed, so the result is column-major as the full matrix's column
+            # subset was: scipy's products with it then sum in the same order
+            sin_f, cos_f = self._trig_free
+            return (self._s_free_t * (xx * sin_f - y * cos_f) * inv).T
+        free, inv = self.free, inv[:, None]
+        d_eta = self._s_free * (xx[:, None] * sin_a[free] - y[:, None] * cos_a[free]) * inv
         d_lam = (
-            eta * self.s * PSI_FRONT_RAD * (xx[:, None] * np.cos(a) + y[:, None] * np.sin(a)) * inv
+            eta[1:]
+            * self.s[:, 1:]
+            * PSI_FRONT_RAD[1:]
+            * (xx[:, None] * cos_a[1:] + y[:, None] * sin_a[1:])
+            * inv
         )
-        return np.hstack([d_eta[:, self.free], d_lam[:, 1:]])
+        return np.hstack([d_eta, d_lam])
 
 
 def _as_params(eta: np.ndarray, lam: np.ndarray, mode: str) -> np.ndarray:
