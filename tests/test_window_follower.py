@@ -149,19 +149,33 @@ def test_a_receiver_that_moved_is_found_by_acquisition():
     assert port.sent() == [window(moved[2]), window(moved[0]), ("mode", "tracking")]
 
 
-def test_a_cycle_of_acquisition_without_a_hit_goes_back_to_the_kept_windows_and_alternates():
+def test_an_acquisition_window_without_a_hit_goes_back_to_the_kept_windows_and_alternates():
     follower, port = tracking_follower()
     for _ in range(2):
         lose(follower, port)
-        for laser in (1, 2, 0):  # a window per laser, none hit
-            follower(empty(laser, 0))
+        follower(empty(1, 0))  # C's acquisition window: nothing
         sent = port.sent()
         assert sent[-1] == ("mode", "tracking") and follower.tracking
         widened = {c.laser: follower.margin_for(c.laser) for c in captures(HERE)}
         assert sent[:-1] == [window(c, widened[c.laser]) for c in captures(HERE)]
         assert min(widened.values()) > TRACK_WINDOW_MARGIN_DEG + WIDEN_DEG_PER_REV * 3
+        follower(empty(2, 0))  # the acquisition window the CCPU ends after the switch
+        assert port.sent() == [] and follower.tracking
     follower(tracked(captures(HERE)[2]))  # back: D's window narrows, the others stay wide
     assert port.sent() == [window(captures(HERE)[2])] and follower.tracking
+
+
+def test_a_move_seen_by_the_acquisition_window_the_ccpu_ends_after_the_switch_acquires_again():
+    follower, port = tracking_follower()
+    lose(follower, port)
+    follower(empty(1, 0))
+    assert port.sent()[-1] == ("mode", "tracking")
+    d = captures(ELSEWHERE)[2]
+    follower(d)  # D's acquisition window, still running at the switch, saw it elsewhere
+    assert port.sent() == [window(d), ("mode", "acquisition")] and not follower.tracking
+    follower(captures(ELSEWHERE)[0])
+    follower(captures(ELSEWHERE)[1])
+    assert port.sent()[-1] == ("mode", "tracking") and follower.tracking
 
 
 def status_frame(seq: int, command_errors: int) -> bytes:

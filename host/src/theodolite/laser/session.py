@@ -168,12 +168,13 @@ class WindowFollower:
     served without a hit is aimed at that hit again, widened by WIDEN_DEG_PER_REV for every
     revolution since (the motion the receiver may have made), so a receiver that comes back
     where it left is tracked at once. A laser whose window is served REACQUIRE_AFTER_EMPTY
-    times running without a hit starts an acquisition cycle (the receiver may have moved
-    elsewhere). In it, a hit inside its laser's widened last window means the receiver came
-    back: the CCPU tracks the kept windows again at once; a hit outside it means the receiver
-    moved: the kept windows are dropped and acquisition goes on until every laser has a new
-    one. A cycle with no hit at all (a window per laser) goes back to tracking the kept
-    windows, so the two alternate until the receiver is found.
+    times running without a hit starts acquisition (the receiver may have moved elsewhere,
+    and one laser's revolution finds it anywhere). An acquisition hit inside its laser's
+    widened last window means the receiver came back: the CCPU tracks the kept windows again
+    at once; a hit outside it means the receiver moved: the kept windows are dropped and
+    acquisition goes on until every laser has a new one. An acquisition window without a hit
+    goes back to tracking the kept windows (the CCPU ends the acquisition window it is in
+    first, a second one searched), so the two alternate until the receiver is found.
 
     A command the CCPU refused (corrupted on the line; STATUS counts it) is sent again: the
     mode after RESEND_MODE_AFTER captures running of the other mode (after a switch the CCPU
@@ -197,7 +198,6 @@ class WindowFollower:
         self._fresh: set[int] = set()  # lasers hit since the last acquisition began
         self._empty: dict[int, int] = {}  # per laser: tracking windows served running empty
         self._lost_revs: dict[int, int] = {}  # per laser: revolutions since its last hit
-        self._searched = 0  # acquisition windows without a hit in this acquisition
         self._other_mode = 0  # captures running of the other mode than commanded
         self._quiet: dict[int, int] = {}  # tracking: others' captures since a laser's last
 
@@ -220,14 +220,16 @@ class WindowFollower:
 
     def _hit(self, capture: Capture) -> None:
         laser = capture.laser
-        kept = laser in self._last and laser not in self._fresh and not self.tracking
-        back = kept and self._inside_last(capture)
+        kept = not capture.has("TRACKING") and laser in self._last and laser not in self._fresh
+        moved = kept and not self._inside_last(capture)
         self._lost_revs.pop(laser, None)
         self._empty.pop(laser, None)
         if not self._aim(capture, self.margin_deg):
             return
-        if kept and not back:  # the receiver moved: the other kept windows are stale
+        if moved:  # the other kept windows are stale: acquire them anew
             self._last = {i: c for i, c in self._last.items() if i in self._fresh}
+            if self.tracking:  # the acquisition window the CCPU ended after a switch
+                self._acquire()
         self._last[laser] = capture
         self._fresh.add(laser)
         if not self.tracking and len(self._last) == len(LASER_NAMES):
@@ -247,13 +249,10 @@ class WindowFollower:
     def _empty_acquisition(self) -> None:
         if self.tracking or not set(self._last) - self._fresh:
             return  # nothing kept to go back to: plain acquisition
-        for laser in self._last:
+        for laser, capture in self._last.items():
             self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
-        self._searched += 1
-        if self._searched >= len(LASER_NAMES):
-            for laser, capture in self._last.items():
-                self._aim(capture, self.margin_for(laser))
-            self._track()
+            self._aim(capture, self.margin_for(laser))
+        self._track()
 
     def _resend_refused(self, capture: Capture) -> None:
         if capture.has("TRACKING") == self.tracking:
@@ -299,7 +298,6 @@ class WindowFollower:
         self._other_mode = 0
         self._fresh.clear()
         self._empty.clear()
-        self._searched = 0
         self.port.write(self.commands.set_mode("acquisition"))
 
     def _track(self) -> None:
