@@ -223,7 +223,7 @@ def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_pa
     assert ", 0 CRC errors" in summary
     # the host's own commands reached the CCPU's uart_rx, and the CCPU tracks
     assert _sent(rig, before, "cmd_SET_WINDOW") >= 3 and _sent(rig, before, "cmd_SET_MODE") >= 2
-    assert rig.stats()["mode"] == "tracking" and "rx_bad_frames" not in rig.stats()
+    assert rig.stats()["mode"] == "tracking" and _sent(rig, before, "rx_bad_frames") == 0
     assert fed and [json.loads(x) for x in fed] == fixes[-len(fed) :]
     replayed, logged = replay_log(log, out=None)
     assert [f["position_mm"] for f in logged] == [f["position_mm"] for f in fixes]
@@ -232,15 +232,34 @@ def test_track_closes_the_loop_through_the_rig_with_log_feed_and_png(rig, tmp_pa
 
 
 @pytest.mark.hdl
-def test_track_in_acquisition_sends_no_windows_and_the_ccpu_stays_there(rig):
+def test_track_in_acquisition_sends_no_windows_and_reports_a_command_the_ccpu_refused(rig):
+    """A STATUS request with its CRC hit, written to the port once the session's SET_MODE is
+    on its way: the CCPU refuses it and counts it, and track's summary says so."""
+    import os
+
+    from theodolite.laser.frames import CommandEncoder
+
     before = rig.stats()
     proc = track(rig, "--mode", "acquisition", "--fixes", "2")
+    deadline = time.monotonic() + TRACK_TIMEOUT_S
+    while _sent(rig, before, "cmd_SET_MODE") < 1 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    bad = bytearray(CommandEncoder().request_status())
+    bad[-2] ^= 0x01  # the CRC's last byte (the frame ends with END)
+    fd = os.open(rig.port, os.O_WRONLY | os.O_NOCTTY)
+    try:
+        os.write(fd, bytes(bad))
+    finally:
+        os.close(fd)
     out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
     assert proc.returncode == 0, err
     fixes = fixes_of(out)
     assert len(fixes) == 2 and max(error_mm(f, POSITION) for f in fixes) < 0.5
-    assert _sent(rig, before, "cmd_SET_WINDOW") == 0
+    assert _sent(rig, before, "cmd_SET_WINDOW") == 0 and _sent(rig, before, "rx_bad_frames") == 1
     assert rig.stats()["mode"] == "acquisition"
+    summary, warning = err.splitlines()[-2:]
+    assert "commands refused by the CCPU (1 new)" in summary, err
+    assert warning.startswith("warning: the CCPU refused 1 of the host's commands"), err
 
 
 @pytest.mark.hdl
