@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from theodolite.dev import checkout
+from theodolite.dev import checkout, control_socket
 from theodolite.errors import TheodoliteError
 
 BOOT_TIMEOUT_S = 10.0  # until the harness prints its port line
@@ -222,14 +222,9 @@ class VirtualBoard:
         """Send one control command; returns the value after "ok" (may be empty)."""
         if not self._sock or not self.alive():
             raise SimulatorError(f"the virtual board is not running: {self.log().strip()}")
-        try:
-            self._sock.sendall(line.encode() + b"\n")
-            reply = self._reader.readline()
-        except OSError as exc:
-            raise SimulatorError(f"control socket failed on {line.split()[0]!r}: {exc}") from None
-        if not reply.startswith("ok"):
-            raise SimulatorError(f"the virtual board refused {line.split()[0]!r}: {reply.strip()}")
-        return reply[2:].strip()
+        return control_socket.command(
+            self._sock, self._reader, line, SimulatorError, "the virtual board"
+        )
 
     def set_mv(self, on_mv, off_mv) -> None:
         """Millivolts at ADC0..ADC7 while the neighbour's emitter is on, and while it is off."""

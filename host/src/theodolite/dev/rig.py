@@ -32,6 +32,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from theodolite.dev import control_socket
 from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SimRequest
 from theodolite.dev.ccpu_sim import check_request as check_sim_request
 from theodolite.errors import TheodoliteError
@@ -245,14 +246,7 @@ class VirtualRig:
         """Send one control command; returns what follows "ok"."""
         if not self._sock or not self.alive():
             raise RigError(f"the virtual rig is not running: {self.log().strip()[-300:]}")
-        try:
-            self._sock.sendall(line.encode() + b"\n")
-            reply = self._reader.readline()
-        except OSError as exc:
-            raise RigError(f"control socket failed on {line.split()[0]!r}: {exc}") from None
-        if not reply.startswith("ok"):
-            raise RigError(f"the rig refused {line.split()[0]!r}: {reply.strip() or 'no reply'}")
-        return reply[2:].strip()
+        return control_socket.command(self._sock, self._reader, line, RigError, "the rig")
 
     def move(self, position_mm, orientation_deg=None) -> None:
         """Put the receiver here (mm; orientation yaw, pitch, roll in deg); stops a path."""
