@@ -290,6 +290,10 @@ def test_log2_matches_the_c_over_its_whole_input_range(ckernel):
     np.testing.assert_array_equal(correction.log2_q8(v), [ckernel.c_log2_q8(int(x)) for x in v])
 
 
+def model_rows(weights: Weights) -> np.ndarray:
+    return kernel.model_rows(*kernel.weight_codes(weights))
+
+
 def _avr_vector_lines() -> list[list[str]]:
     """make -C firmware-avr avr-vectors: test/kernel_vectors.c in simavr and on the host; the
     target fails unless the two outputs are equal byte for byte. Returns the AVR's lines."""
@@ -303,8 +307,9 @@ def _avr_vector_lines() -> list[list[str]]:
 @pytest.mark.avr
 def test_avr_build_of_the_kernel_is_the_host_c_and_the_numpy_twin():
     """The kernel compiled for the AVR (inline-asm multiplies, 16-bit int) run in simavr: its
-    multiplies are the exact products, and its bearings, ranges and corrected angles are the
-    host C's byte for byte (the make target) and the numpy twin's, on every vector."""
+    multiplies are the exact products, and its bearings, ranges, corrected angles and window
+    sums (x, y of the asm block) are the host C's byte for byte (the make target) and the
+    numpy twin's, on every vector."""
     from theodolite.bearing import correction
 
     lines = _avr_vector_lines()
@@ -344,5 +349,8 @@ def test_avr_build_of_the_kernel_is_the_host_c_and_the_numpy_twin():
         np.testing.assert_array_equal(r[:, 11], centre)
         np.testing.assert_array_equal(r[:, 13], twin.range_01mm)
         np.testing.assert_array_equal(r[:, 14], twin.status)
+        x, y = kernel.window_sums(model_rows(weights), s, r[:, 15])
+        np.testing.assert_array_equal(r[:, 16], x % 2**32)
+        np.testing.assert_array_equal(r[:, 17], y % 2**32)
         checked += len(r)
     assert checked >= 2000 and len({w.window for w, _, _ in sets}) == 2

@@ -299,7 +299,15 @@ static inline __attribute__((always_inline)) void window_sums(const bearing_mode
 #endif
 }
 
-/* One bearing; `rotating` is a constant at each call, so the front window's indices fold. */
+void bearing_window_sums(const bearing_model_t *m, const uint16_t *s, uint8_t c, int32_t *x,
+                         int32_t *y)
+{
+    uint16_t signal;
+    window_sums(m, s, c & 7u, x, y, &signal);
+}
+
+/* One bearing; `rotating` selects the active-count loop with the centre search, so the front
+ * window does not pay for it. */
 static inline __attribute__((always_inline)) void compute(const bearing_model_t *m,
                                                           const uint16_t *s, uint8_t saturated,
                                                           bearing_result_t *out, uint8_t rotating)

@@ -115,5 +115,8 @@ int32_t bearing_mul_s16_u8(int16_t a, uint8_t b);
 int32_t bearing_mul_s16_u16(int16_t a, uint16_t b);
 int32_t bearing_mac_s16_u16(int32_t acc, int16_t a, uint16_t b);
 int16_t bearing_mulhi_floor(int16_t a, uint8_t b); /* floor(a b / 256) */
+/* x and y of the window centred on sensor c (0..7): the AVR's asm sums, for the same check. */
+void bearing_window_sums(const bearing_model_t *m, const uint16_t *s, uint8_t c, int32_t *x,
+                         int32_t *y);
 
 #endif

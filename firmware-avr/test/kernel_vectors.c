@@ -7,7 +7,9 @@
  *
  *   W window eta[8] lambda[8]      a weight set (hex)
  *   K flags h[9] g[9] c[45]        a correction set
- *   V s[8] saturated | angle status centre signal range range_status
+ *   V s[8] saturated | angle status centre signal range range_status c x y
+ *                                  a vector, and (c x y) the sums of its window centred on a
+ *                                  random sensor c
  *   M a b c acc | a*b(16x8) a*c(16x16) acc+a*c floor(a*b/256)
  *                                  the multiply helpers alone
  */
@@ -211,6 +213,12 @@ int main(void)
             hex(r.signal, 4);
             hex(r.range, 4);
             hex(r.range_status, 1);
+            uint8_t c = (uint8_t)(rnd() & 7u);
+            int32_t x, y;
+            bearing_window_sums(&m, s, c, &x, &y);
+            hex(c, 1);
+            hex((uint32_t)x, 8);
+            hex((uint32_t)y, 8);
             put('\n');
         }
     }
