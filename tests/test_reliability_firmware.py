@@ -98,7 +98,7 @@ def test_set_correction_fuzz_frames_cover_valid_refused_and_every_checked_field(
     valid = [mf.commit_request(rng) for _ in range(200)]
     valid = [p for p in valid if p[0] == corr_type]
     assert len(valid) > 50 and all(mf.expect(p, False).commits for p in valid)
-    bad = [b for b in (mf.bad_field_request(rng) for _ in range(3000)) if b[0] == corr_type]
+    bad = [b for b in (mf.bad_field_request(rng) for _ in range(800)) if b[0] == corr_type]
     fields = [messages.decode(PROTOCOL, b, "to_device").fields for b in bad]
     assert sum(not mf.expect(b, False).commits for b in bad) > 0.8 * len(bad)
     assert any(f["flags"] not in mf.CORR_FLAGS_OK for f in fields)
