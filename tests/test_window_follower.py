@@ -91,14 +91,20 @@ def tracking_follower() -> tuple[WindowFollower, Port]:
     return follower, port
 
 
-def lose(follower: WindowFollower, port: Port) -> None:
-    """Every laser's window served empty until the follower starts acquiring again."""
+PROBE = [("mode", "acquisition"), ("mode", "tracking")]
+
+
+def lose(follower: WindowFollower, port: Port) -> list[tuple]:
+    """Every laser's window served empty, a revolution at a time, until the follower probes:
+    what it sent, the probe (one acquisition window, then tracking again) last."""
     for _ in range(REACQUIRE_AFTER_EMPTY):
         for laser in range(3):
             follower(empty(laser))
-            if not follower.tracking:
-                break
-    assert port.sent()[-1] == ("mode", "acquisition") and not follower.tracking
+            sent = port.sent()
+            if sent[-2:] == PROBE:
+                assert follower.tracking
+                return sent
+    raise AssertionError("no probe")
 
 
 def test_acquires_then_tracks_each_window_at_its_last_pulse():
@@ -127,21 +133,21 @@ def test_an_empty_window_is_aimed_at_the_last_hit_widened_per_revolution_and_a_m
     assert follower.tracking
 
 
-def test_a_receiver_back_where_it_left_during_acquisition_is_tracked_at_once():
+def test_a_probe_that_finds_the_receiver_where_it_left_keeps_tracking():
     follower, port = tracking_follower()
     lose(follower, port)
     c = captures(HERE)[1]
-    follower(c)  # the first hit of the acquisition, inside C's kept window
-    assert port.sent() == [window(c), ("mode", "tracking")] and follower.tracking
+    follower(c)  # the probe's acquisition window, inside C's kept window
+    assert port.sent() == [window(c)] and follower.tracking
 
 
-def test_a_receiver_that_moved_is_found_by_acquisition():
+def test_a_probe_that_finds_the_receiver_elsewhere_acquires_every_laser_anew():
     follower, port = tracking_follower()
     lose(follower, port)
     moved = captures(ELSEWHERE)
-    follower(moved[1])  # outside C's kept window: the kept windows are dropped
-    assert port.sent() == [window(moved[1])] and not follower.tracking
-    for _ in range(3):  # no hit for a whole cycle: nothing kept to go back to
+    follower(moved[1])  # outside C's kept window: the kept windows are stale
+    assert port.sent() == [window(moved[1]), ("mode", "acquisition")] and not follower.tracking
+    for _ in range(3):  # acquisition windows without a hit: nothing kept to go back to
         follower(empty(2, 0))
     assert port.sent() == [] and not follower.tracking
     follower(moved[2])
@@ -149,33 +155,19 @@ def test_a_receiver_that_moved_is_found_by_acquisition():
     assert port.sent() == [window(moved[2]), window(moved[0]), ("mode", "tracking")]
 
 
-def test_an_acquisition_window_without_a_hit_goes_back_to_the_kept_windows_and_alternates():
+def test_probes_come_every_few_revolutions_while_the_kept_windows_widen():
     follower, port = tracking_follower()
-    for _ in range(2):
-        lose(follower, port)
-        follower(empty(1, 0))  # C's acquisition window: nothing
-        sent = port.sent()
-        assert sent[-1] == ("mode", "tracking") and follower.tracking
-        widened = {c.laser: follower.margin_for(c.laser) for c in captures(HERE)}
-        assert sent[:-1] == [window(c, widened[c.laser]) for c in captures(HERE)]
-        assert min(widened.values()) > TRACK_WINDOW_MARGIN_DEG + WIDEN_DEG_PER_REV * 3
-        follower(empty(2, 0))  # the acquisition window the CCPU ends after the switch
+    margins = []
+    for _ in range(3):
+        sent = lose(follower, port)
+        assert sent[0][:2] == ("window", 0) and len(sent) == 3  # A's 5th empty window probes
+        follower(empty(1, 0))  # the probe's acquisition window: nothing
         assert port.sent() == [] and follower.tracking
+        margins.append(follower.margin_for(0))
+    step = WIDEN_DEG_PER_REV * (REACQUIRE_AFTER_EMPTY + 1)  # and the probe's revolution
+    assert margins == pytest.approx([TRACK_WINDOW_MARGIN_DEG + step * k for k in (1, 2, 3)])
     follower(tracked(captures(HERE)[2]))  # back: D's window narrows, the others stay wide
     assert port.sent() == [window(captures(HERE)[2])] and follower.tracking
-
-
-def test_a_move_seen_by_the_acquisition_window_the_ccpu_ends_after_the_switch_acquires_again():
-    follower, port = tracking_follower()
-    lose(follower, port)
-    follower(empty(1, 0))
-    assert port.sent()[-1] == ("mode", "tracking")
-    d = captures(ELSEWHERE)[2]
-    follower(d)  # D's acquisition window, still running at the switch, saw it elsewhere
-    assert port.sent() == [window(d), ("mode", "acquisition")] and not follower.tracking
-    follower(captures(ELSEWHERE)[0])
-    follower(captures(ELSEWHERE)[1])
-    assert port.sent()[-1] == ("mode", "tracking") and follower.tracking
 
 
 def status_frame(seq: int, command_errors: int) -> bytes:
@@ -237,6 +229,8 @@ def test_a_mode_or_window_the_ccpu_refused_is_sent_again():
         follower(tracked(c))
     assert ("window", 0) not in [x[:2] for x in port.sent()]
     lose(follower, port)
+    follower(captures(ELSEWHERE)[1])  # moved: acquisition
+    assert port.sent()[-1] == ("mode", "acquisition") and not follower.tracking
     for _ in range(RESEND_MODE_AFTER):  # tracking captures: the SET_MODE acquisition refused
         follower(empty(1))
     assert port.sent() == [("mode", "acquisition")] and not follower.tracking

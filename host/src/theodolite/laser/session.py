@@ -168,13 +168,14 @@ class WindowFollower:
     served without a hit is aimed at that hit again, widened by WIDEN_DEG_PER_REV for every
     revolution since (the motion the receiver may have made), so a receiver that comes back
     where it left is tracked at once. A laser whose window is served REACQUIRE_AFTER_EMPTY
-    times running without a hit starts acquisition (the receiver may have moved elsewhere,
-    and one laser's revolution finds it anywhere). An acquisition hit inside its laser's
-    widened last window means the receiver came back: the CCPU tracks the kept windows again
-    at once; a hit outside it means the receiver moved: the kept windows are dropped and
-    acquisition goes on until every laser has a new one. An acquisition window without a hit
-    goes back to tracking the kept windows (the CCPU ends the acquisition window it is in
-    first, a second one searched), so the two alternate until the receiver is found.
+    times running without a hit sends a probe (the receiver may have moved elsewhere, and
+    one laser's acquisition window finds it anywhere): SET_MODE acquisition and SET_MODE
+    tracking back to back, so the CCPU, waiting between windows, opens one acquisition window
+    (it ends a window it has begun whatever the mode) and then tracks the kept windows again.
+    A probe's hit inside its laser's widened last window is the receiver back; one outside
+    it means the receiver moved: the kept windows are dropped and the CCPU acquires until
+    every laser has a new one. A probe the CCPU did not take (a tracking window was open
+    the while) costs nothing: the next comes REACQUIRE_AFTER_EMPTY revolutions later.
 
     A command the CCPU refused (corrupted on the line; STATUS counts it) is sent again: the
     mode after RESEND_MODE_AFTER captures running of the other mode (after a switch the CCPU
@@ -241,18 +242,22 @@ class WindowFollower:
             return
         self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
         self._empty[laser] = self._empty.get(laser, 0) + 1
-        if self._empty[laser] >= REACQUIRE_AFTER_EMPTY:
-            self._acquire()
-        elif laser in self._last:
+        if laser in self._last:
             self._aim(self._last[laser], self.margin_for(laser))
+        if self._empty[laser] >= REACQUIRE_AFTER_EMPTY:
+            self._probe()
 
     def _empty_acquisition(self) -> None:
-        if self.tracking or not set(self._last) - self._fresh:
-            return  # nothing kept to go back to: plain acquisition
-        for laser, capture in self._last.items():
-            self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
-            self._aim(capture, self.margin_for(laser))
-        self._track()
+        if self.tracking:  # a probe's revolution: the kept windows were not served
+            for laser in self._last:
+                self._lost_revs[laser] = self._lost_revs.get(laser, 0) + 1
+
+    def _probe(self) -> None:
+        self._empty.clear()
+        self._fresh.clear()  # the probe's hit is checked against its laser's kept window
+        self._other_mode = 0
+        acquire, track = self.commands.set_mode("acquisition"), self.commands.set_mode("tracking")
+        self.port.write(acquire + track)  # one write: back to back on the line
 
     def _resend_refused(self, capture: Capture) -> None:
         if capture.has("TRACKING") == self.tracking:
