@@ -33,6 +33,13 @@ from theodolite.laser.setup import Setup
 ORIENTATIONS = ("known", "estimate")
 MAX_ITERATIONS = 30
 STEP_TOLERANCE = 1e-9  # relative to the parameters' scale: converged
+ROTATION_TOLERANCE = 1e-10  # rad: a rotation step this small has converged too
+# restarts about each principal axis of the orientation's covariance: a third photodiode seen
+# by one laser only lies on a circle about the line through the other two, and that circle
+# meets its laser plane twice, so two orientations can fit the hits equally well
+TWIN_STARTS_DEG = (5.0, 20.0, 60.0)
+TWIN_CHI2 = 9.0  # a second solution within this chi-square of the best one: ambiguous
+TWIN_D2 = 14.16  # ... and this far from it (chi-square 3 dof at 0.9973, "3 sigma")
 SIGMA_FLOOR_DEG = 1e-4  # a setup with angle_noise_deg = 0 still gets a finite covariance
 AMBIGUOUS = 0.9  # a runner-up this close to the worst residual: the outlier is not identifiable
 SUSPECT_PREDICTION = 3.0  # a reflection is checked only against a fix that predicts it this well
@@ -52,7 +59,7 @@ class PoseSettings:
     orientation: str = "known"  # known: the setup's R; estimate: 6-DoF where observable
     outlier_sigmas: float = 5.0  # standardised residual above which a hit is dropped
     max_std_mm: float = 50.0  # refuse a fix whose predicted std is worse (degenerate geometry)
-    max_orientation_std_deg: float = 3.0  # orientation counts as observable below this
+    max_orientation_std_deg: float = 1.0  # orientation counts as observable below this
     min_pose_hits: int = 6  # hits (from all three lasers) before orientation is tried
     orientation_drift_deg: float = 0.5  # how far a carried orientation may move per fix (1 sigma)
 
@@ -182,7 +189,8 @@ def solve_hits(
             k += 3
         if orientation:
             rot = rot @ exp_map(step[k : k + 3])
-        if np.linalg.norm(step[:3]) < STEP_TOLERANCE * max(1.0, float(np.linalg.norm(t))):
+        small = np.linalg.norm(step[:3]) < STEP_TOLERANCE * max(1.0, float(np.linalg.norm(t)))
+        if small and (not orientation or np.linalg.norm(step[-3:]) < ROTATION_TOLERANCE):
             converged = bool(np.all(np.isfinite(t)))
             break
     arm = e @ rot.T
@@ -386,6 +394,7 @@ class PoseSolver:
                 np.rad2deg(np.sqrt(np.max(np.linalg.eigvalsh(own_cov[3:, 3:]))))
                 <= s.max_orientation_std_deg
             )
+            observable = observable and not _twin(self.model, hits, own, own_cov)
             if observable and prior is None:
                 return "pose", own, own_cov
         if prior is None:
@@ -401,6 +410,30 @@ class PoseSolver:
             return None
         q = np.deg2rad(self.settings.orientation_drift_deg) ** 2
         return Prior(self.prior.rotation, self.prior.cov_rad2 + q * np.eye(3))
+
+
+def _chi2(sol: Solution, sigma: float) -> float:
+    return float(np.sum(sol.residuals**2)) / sigma**2
+
+
+def _twin(model: HitModel, hits: list[Hit], best: Solution, cov: np.ndarray) -> bool:
+    """Whether another orientation, well outside best's 3 sigma, fits the hits about as well:
+    Gauss-Newton restarted from best turned about each principal axis of its orientation
+    covariance. Such a fix's orientation is ambiguous, and its covariance would be a lie."""
+    chi2 = _chi2(best, model.sigma_rad)
+    rot_cov = cov[3:, 3:]
+    _, axes = np.linalg.eigh(rot_cov)
+    for axis in axes.T:
+        for deg in TWIN_STARTS_DEG:
+            for sign in (1.0, -1.0):
+                start = best.rotation @ exp_map(sign * np.deg2rad(deg) * axis)
+                other = solve_hits(model, hits, best.t, start, orientation=True)
+                if not other.converged or _chi2(other, model.sigma_rad) > chi2 + TWIN_CHI2:
+                    continue
+                e = log_map(best.rotation.T @ other.rotation)
+                if e @ np.linalg.solve(rot_cov, e) > TWIN_D2:
+                    return True
+    return False
 
 
 def _scores(sol: Solution, cov: np.ndarray, sigma: float) -> np.ndarray:

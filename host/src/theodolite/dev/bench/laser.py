@@ -335,51 +335,73 @@ def pose_figures(quick: bool, results: dict) -> None:
         label = f"R off by {key.replace('_deg', '')} deg (no outlier screen)"
         print(_row(label, f"{v['mean_mm']:.3f}/{v['max_mm']:.3f}", "", None))
     obs = []
-    for edge in (30.0, 60.0, 100.0):
-        o = lp.orientation_observability(edge, 20 if quick else 600, rng, bar(f"{edge:g} mm"))
-        obs.append(o)
-        med = o["orientation_error_deg_median"]
-        text = f"{_share(o['observable_share'])}, " + ("-" if med is None else f"{med:.3f} deg")
-        print(_row(f"{edge:g} mm receiver: R observable, median error", text, "", None))
-        within = o["within_3_sigma_share"]
-        print(
-            _row(
-                f"  orientation within 3 sigma ({o['noisy_fixes']} fixes)",
-                _share(within),
-                ">= 99 %",
-                None if within is None else within >= 0.99,
+    typical = lp.typical_hit_sigma_rad()
+    for sigma in (typical, np.deg2rad(lp.SIGMA_DEG)):
+        for edge in (30.0, 60.0, 100.0):
+            o = lp.orientation_observability(
+                edge, 20 if quick else 600, rng, sigma, bar(f"{edge:g} mm")
             )
-        )
-        est, known = (
-            o["position_mean_mm_estimated_orientation"],
-            o["position_mean_mm_known_orientation"],
-        )
-        if est is not None:
-            print(_row("  position, estimated R (known R)", f"{est:.3f} ({known:.3f})", "", None))
+            obs.append(o)
+            med = o["orientation_error_deg_median"]
+            text = f"{_share(o['observable_share'])}, " + ("-" if med is None else f"{med:.3f} deg")
+            label = f"{edge:g} mm, {o['sigma_deg']:.4f} deg/hit: R observable, error"
+            print(_row(label, text, "", None))
+            within = o["within_3_sigma_share"]
+            print(
+                _row(
+                    f"  within 3 sigma, chi2 ({o['pose_fixes']} fixes, per axis)",
+                    f"{_share(within)} ({_share(o['within_3_sigma_per_axis_share'])})",
+                    ">= 99 %",
+                    None if within is None else within >= 0.99,
+                )
+            )
+            print(_row("  noisy fixes that declined R", str(o["declined"]), "", None))
+            est, known = (
+                o["position_mean_mm_estimated_orientation"],
+                o["position_mean_mm_known_orientation"],
+            )
+            if est is not None:
+                text = f"{est:.3f} ({known:.3f})"
+                print(_row("  position mm, estimated R (known R)", text, "", None))
     results["orientation_observability"] = obs
     reps = {}
-    for name, sigma in (("thesis", None), ("typical", lp.typical_hit_sigma_rad())):
-        rep = lp.repeatability(50 if quick else 400, rng, sigma)
-        reps[name] = rep
-        std, ratio = rep["measured_std_mm"], rep["predicted_over_measured"]
-        print(
-            _row(
-                f"thesis geometry, {rep['sigma_deg']:.4f} deg/hit, std x/y/z",
-                "/".join(f"{v:.3f}" for v in std),
-                "0.185/0.112/0.335",
-                all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
-            )
+    fixes = 50 if quick else 400
+    rep = lp.repeatability(fixes, rng, typical)
+    reps["typical"] = rep
+    std, ratio = rep["measured_std_mm"], rep["predicted_over_measured"]
+    print(
+        _row(
+            f"thesis geometry, typical {rep['sigma_deg']:.4f} deg/hit, std",
+            "/".join(f"{v:.3f}" for v in std),
+            "0.185/0.112/0.335",
+            all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
         )
-        print(
-            _row(
-                f"  predicted / measured std ({rep['fixes']} fixes)",
-                "/".join(f"{v:.2f}" for v in ratio),
-                "0.80-1.20",
-                all(0.8 <= r <= 1.2 for r in ratio),
-            )
+    )
+    print(
+        _row(
+            f"  predicted / measured std ({rep['fixes']} fixes)",
+            "/".join(f"{v:.2f}" for v in ratio),
+            "0.80-1.20",
+            all(0.8 <= r <= 1.2 for r in ratio),
         )
-        eq53_std = "/".join(f"{v:.3f}" for v in rep["eq53_std_mm"])
-        print(_row("  Eq. 5.3 std x/y/z", eq53_std, "", None))
+    )
+    print(_row("  Eq. 5.3 std x/y/z", "/".join(f"{v:.3f}" for v in rep["eq53_std_mm"]), "", None))
+    rep = lp.repeatability(fixes, rng, per_laser_rad=tuple(np.deg2rad(lp.THESIS_ANGLE_STD_DEG)))
+    reps["thesis_angle_noise"] = rep
+    print(
+        _row(
+            "thesis geometry, its 0.0205 deg per angle, std",
+            "/".join(f"{v:.3f}" for v in rep["measured_std_mm"]),
+            "(reported)",
+            None,
+        )
+    )
+    for label, key in (
+        ("  Eq. 5.3 std x/y/z", "eq53_std_mm"),
+        ("  those angle noises propagated", "propagated_std_mm"),
+        ("  thesis Eq. 6.1-6.4 (measured 0.185/0.112/0.335)", "thesis_theory_std_mm"),
+    ):
+        print(_row(label, "/".join(f"{v:.3f}" for v in rep[key]), "", None))
     results["repeatability_thesis_geometry"] = reps
     refl = lp.reflections(scenes, rng)
     results["reflections"] = refl

@@ -11,7 +11,7 @@ Verilog (dev.demo.laser, cached between the demo and the bench).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -19,15 +19,21 @@ from theodolite.laser.geometry import GeometryError, triangulate
 from theodolite.laser.hits import Hit
 from theodolite.laser.motion import MotionEstimator
 from theodolite.laser.pose import PoseFix, PoseRefused, PoseSettings, PoseSolver
-from theodolite.laser.rotation import exp_map, log_map
+from theodolite.laser.rotation import exp_map, log_map, to_euler_deg
 from theodolite.laser.scene import Scene, SceneConfig, SceneError
+from theodolite.laser.uncertainty import propagate
 
 QUANTUM_RAD = 2 * np.pi / (20504 * 18)  # one CCPU clock of a full-scale revolution
+QUANTISATION_VAR = QUANTUM_RAD**2 / 24  # a hit's centre: the mean of two edges, each uniform
+CHI2_3DOF_3SIGMA = 14.156  # chi-square quantile, 3 dof, at 0.9973 (the 3-sigma probability)
 THESIS_BASELINE_MM = 39.92 * 25.4  # thesis Appendix B-3: len = 39.92 inches
 # thesis Section 6.3: the mean angles theta_1, theta_2, theta_3 of its repeatability run
 THESIS_THETA_DEG = (153.4368, 45.0018, 153.4335)
 THESIS_STD_MM = (0.1854, 0.1117, 0.3353)  # thesis Table 6-2
 SIGMA_DEG = 0.0205  # the thesis's angle noise, the setup default
+THESIS_ANGLE_STD_DEG = (0.0205, 0.0207, 0.0203)  # Section 6.3: theta_1, theta_3, theta_2
+# thesis Section 6.3, Eq. 6.1-6.4 evaluated at those angles: its own predicted std
+THESIS_THEORY_STD_MM = (0.06858, 0.1016, 0.1828)
 NOISE_DRAWS = 20  # noisy fixes per observable pose for the 3-sigma share
 
 Progress = Callable[[int, int], None] | None
@@ -59,13 +65,16 @@ def look(
     t: float = 0.0,
     occluded: tuple = (),
 ) -> Look:
-    """Hits of every lit (laser, photodiode): centre angle, edge quantisation, noise."""
+    """Hits of every lit (laser, photodiode): centre angle, edge quantisation, noise.
+    sigma_rad is each hit's whole noise, the quantisation's share included (as the setup's
+    angle_noise_deg, which the solver weighs by, must be): the Gaussian part is the rest."""
     hits, widths = [], {}
+    gauss = np.sqrt(max(sigma_rad**2 - QUANTISATION_VAR, 0.0)) if sigma_rad else 0.0
     for p in scene.pulses():
         if p.photo in occluded:
             continue
         quant = QUANTUM_RAD * (rng.random(2) - 0.5).mean()
-        phi = p.centre_rad + quant + sigma_rad * rng.standard_normal()
+        phi = p.centre_rad + quant + gauss * rng.standard_normal()
         width = 2 * p.half_width_rad / (2 * np.pi) * scene.config.counts_per_rev
         hits.append(Hit(p.laser, p.photo, float(phi), t, width, 1, True))
         widths[(p.laser, p.photo)] = width
@@ -91,8 +100,6 @@ def eq53(hits: list[Hit], widths: dict, baseline_mm: float) -> np.ndarray | None
 
 def random_rotation_deg(rng: np.random.Generator) -> tuple:
     """Yaw, pitch, roll of a rotation drawn uniformly over all orientations."""
-    from theodolite.laser.rotation import to_euler_deg
-
     q = rng.standard_normal(4)
     q /= np.linalg.norm(q)
     w, x, y, z = q
@@ -172,8 +179,6 @@ def orientation_sensitivity(
             seen = look(scene, rng)
             axis = rng.standard_normal(3)
             wrong = scene.setup().rotation @ exp_map(np.deg2rad(deg) * axis / np.linalg.norm(axis))
-            from theodolite.laser.rotation import to_euler_deg
-
             setup = scene.setup().with_changes(orientation_deg=tuple(to_euler_deg(wrong)))
             fix = _solve(scene, seen.hits, PoseSettings(outlier_sigmas=np.inf), setup)
             errors.append(_err(fix.position_mm, seen.truth))
@@ -181,25 +186,41 @@ def orientation_sensitivity(
     return out
 
 
+def orientation_error_d2(truth: np.ndarray, fix: PoseFix) -> tuple[float, bool]:
+    """-> (Mahalanobis distance squared, every axis within 3 sigma) of a fix's orientation
+    error e = log(R_true^T R_est), the body-frame rotation vector its covariance describes.
+    "Within 3 predicted sigma" is d2 = e^T C^-1 e <= CHI2_3DOF_3SIGMA (probability 0.9973);
+    the per-axis test (|e_k| <= 3 sigma_k for all three) holds with 0.992 at best."""
+    e = log_map(truth.T @ fix.rotation)
+    cov = fix.orientation_cov_rad2
+    d2 = float(e @ np.linalg.solve(cov, e))
+    return d2, bool(np.all(np.abs(e) <= 3 * np.sqrt(np.diag(cov))))
+
+
 def orientation_observability(
-    edge_mm: float, n: int, rng: np.random.Generator, progress: Progress = None
+    edge_mm: float,
+    n: int,
+    rng: np.random.Generator,
+    sigma_rad: float | None = None,
+    progress: Progress = None,
 ) -> dict:
-    """Random poses (uniform orientations) of an edge_mm tetrahedron: the share where the
-    hits determine the orientation, its error noise-free, and with the setup's angle noise the
-    share within 3 predicted sigma (every axis) and the position error with the estimated
-    orientation beside the known one. The solver starts 5 deg off (a rough mount)."""
+    """Random poses (uniform orientations) of an edge_mm tetrahedron, sigma_rad per hit (the
+    setup says the same): the share where the noise-free hits determine the orientation
+    (mode "pose") and its error, and over NOISE_DRAWS noisy fixes of each such pose the share
+    within 3 predicted sigma (orientation_error_d2), the fixes that declined the orientation
+    (mode "position" or refused) and the position error with the estimated orientation beside
+    the known one. The solver starts 5 deg off (a rough mount)."""
     scenes = coverage_scenes(n, rng, orientations=True, edge_mm=edge_mm)
     settings = PoseSettings(orientation="estimate")
-    sigma = np.deg2rad(SIGMA_DEG)
-    observable = 0
-    clean_err, within, pos_est, pos_known = [], [], [], []
+    sigma = np.deg2rad(SIGMA_DEG) if sigma_rad is None else sigma_rad
+    observable = declined = 0
+    clean_err, d2s, per_axis, pos_est, pos_known = [], [], [], [], []
     for k, scene in enumerate(scenes):
-        truth_rot = scene.setup().rotation
+        exact = scene.setup().with_changes(angle_noise_deg=float(np.rad2deg(sigma)))
+        truth_rot = exact.rotation
         axis = rng.standard_normal(3)
         start = truth_rot @ exp_map(np.deg2rad(5.0) * axis / np.linalg.norm(axis))
-        from theodolite.laser.rotation import to_euler_deg
-
-        rough = scene.setup().with_changes(orientation_deg=tuple(to_euler_deg(start)))
+        rough = exact.with_changes(orientation_deg=tuple(to_euler_deg(start)))
         clean = _try(scene, look(scene, rng).hits, settings, rough)
         if clean is not None and clean.mode == "pose":
             observable += 1
@@ -208,25 +229,32 @@ def orientation_observability(
                 noisy = look(scene, rng, sigma)
                 fix = _try(scene, noisy.hits, settings, rough)
                 if fix is None or fix.mode != "pose":
+                    declined += 1
                     continue
-                e = log_map(truth_rot.T @ fix.rotation)
-                s = np.sqrt(np.diag(fix.orientation_cov_rad2))
-                within.append(bool(np.all(np.abs(e) <= 3 * s)))
+                d2, axes_ok = orientation_error_d2(truth_rot, fix)
+                d2s.append(d2)
+                per_axis.append(axes_ok)
                 pos_est.append(_err(fix.position_mm, noisy.truth))
-                known = _try(scene, noisy.hits, None, None)
+                known = _try(scene, noisy.hits, None, exact)
                 if known is not None:
                     pos_known.append(_err(known.position_mm, noisy.truth))
         if progress:
             progress(k + 1, len(scenes))
     clean = np.asarray(clean_err)
+    d2 = np.asarray(d2s)
     return {
         "edge_mm": edge_mm,
+        "sigma_deg": float(np.rad2deg(sigma)),
         "poses": len(scenes),
         "observable_share": observable / len(scenes),
         "orientation_error_deg_median": float(np.median(clean)) if len(clean) else None,
         "orientation_error_deg_max": float(clean.max()) if len(clean) else None,
-        "within_3_sigma_share": float(np.mean(within)) if within else None,
-        "noisy_fixes": len(within),
+        "noisy_fixes": len(d2) + declined,
+        "pose_fixes": len(d2),
+        "declined": declined,
+        "within_3_sigma_share": float(np.mean(d2 <= CHI2_3DOF_3SIGMA)) if len(d2) else None,
+        "within_3_sigma_per_axis_share": float(np.mean(per_axis)) if per_axis else None,
+        "mean_d2": float(d2.mean()) if len(d2) else None,  # 3 for an honest covariance
         "position_mean_mm_estimated_orientation": float(np.mean(pos_est)) if pos_est else None,
         "position_mean_mm_known_orientation": float(np.mean(pos_known)) if pos_known else None,
     }
@@ -253,20 +281,34 @@ def typical_hit_sigma_rad(cfg: SceneConfig | None = None) -> float:
     return float(edge / np.sqrt(2))
 
 
-def repeatability(fixes: int, rng: np.random.Generator, sigma_rad: float | None = None) -> dict:
-    """The thesis geometry (baseline 39.92 in, its Section 6.3 angles), `fixes` fixes with
-    sigma_rad per hit (default the thesis's 0.0205 deg; the setup says the same, as a
-    calibration would): measured per-axis std vs the solver's predicted std."""
+def repeatability(
+    fixes: int,
+    rng: np.random.Generator,
+    sigma_rad: float | None = None,
+    per_laser_rad: tuple | None = None,
+) -> dict:
+    """The thesis geometry (baseline 39.92 in, its Section 6.3 angles), `fixes` fixes.
+
+    sigma_rad: independent noise per hit (the setup says the same, as a calibration would),
+    the case the solver's predicted std is for. per_laser_rad: instead, each laser's hits
+    shift together by one draw of that laser's std per fix, as the thesis's noise is defined:
+    the scatter of each laser's Eq. 5.3 angle (Table 6-1), whatever it was made of. The
+    solver, weighing hits as independent, has no predicted std for that case; the first-order
+    propagation of those three angle noises (uncertainty.propagate) is beside it."""
     point = thesis_point()
     scene = Scene(SceneConfig(position_mm=tuple(point), baseline_mm=THESIS_BASELINE_MM))
     scene.check_coverage()
-    sigma = np.deg2rad(SIGMA_DEG) if sigma_rad is None else sigma_rad
+    common = per_laser_rad is not None
+    sigma = float(np.mean(per_laser_rad)) if common else sigma_rad or np.deg2rad(SIGMA_DEG)
     setup = scene.setup().with_changes(angle_noise_deg=float(np.rad2deg(sigma)))
     solver = PoseSolver(setup)
     pos, ref, std = [], [], []
     refused = 0
     for _ in range(fixes):
-        seen = look(scene, rng, sigma)
+        seen = look(scene, rng, 0.0 if common else sigma)
+        if common:
+            shift = np.asarray(per_laser_rad) * rng.standard_normal(3)
+            seen.hits = [replace(h, phi_rad=h.phi_rad + float(shift[h.laser])) for h in seen.hits]
         try:
             fix = solver.solve(seen.hits)
         except PoseRefused:
@@ -277,18 +319,27 @@ def repeatability(fixes: int, rng: np.random.Generator, sigma_rad: float | None 
         ref.append(eq53(seen.hits, seen.widths, THESIS_BASELINE_MM))
     measured = np.std(pos, axis=0, ddof=1)
     predicted = np.mean(std, axis=0)
-    return {
+    out = {
         "point_mm": point.tolist(),
+        "noise": "per laser (thesis Table 6-1)" if common else "per hit, independent",
         "sigma_deg": float(np.rad2deg(sigma)),
         "fixes": len(pos),
         "refused": refused,
         "hits_per_fix": len(seen.hits),
         "measured_std_mm": measured.tolist(),
-        "predicted_std_mm": predicted.tolist(),
-        "predicted_over_measured": (predicted / measured).tolist(),
+        "predicted_std_mm": None if common else predicted.tolist(),
+        "predicted_over_measured": None if common else (predicted / measured).tolist(),
         "eq53_std_mm": np.std(ref, axis=0, ddof=1).tolist(),
         "thesis_std_mm": list(THESIS_STD_MM),
+        "thesis_theory_std_mm": list(THESIS_THEORY_STD_MM),
     }
+    if common:
+        t1, t2, t3 = np.deg2rad(THESIS_THETA_DEG)
+        angles = (np.pi - t1, np.pi - t3, np.pi / 2 - t2)
+        out["propagated_std_mm"] = propagate(
+            *angles, THESIS_BASELINE_MM, np.asarray(per_laser_rad)
+        ).std_mm.tolist()
+    return out
 
 
 def _with_reflection(seen: Look, rng: np.random.Generator) -> tuple[list[Hit], dict]:
@@ -386,8 +437,6 @@ def occlusion(scenes: list[Scene], rng: np.random.Generator) -> dict:
 
 
 def _moving_scene(path, s: float, base: SceneConfig) -> Scene:
-    from dataclasses import replace
-
     return Scene(replace(base, position_mm=tuple(float(v) for v in path(s))))
 
 
