@@ -12,7 +12,7 @@ import pytest
 from theodolite.dev.bench import laser_pose as lp
 from theodolite.laser.hits import Hit
 from theodolite.laser.motion import MotionEstimator
-from theodolite.laser.pose import PoseRefused, PoseSettings, PoseSolver
+from theodolite.laser.pose import PoseRefused, PoseSettings, PoseSolver, solve_hits
 from theodolite.laser.rotation import exp_map, log_map, to_euler_deg
 from theodolite.laser.scene import Scene, SceneConfig
 
@@ -141,6 +141,55 @@ def test_orientation_is_estimated_where_observable_and_carried_where_not():
     assert np.rad2deg(np.linalg.norm(log_map(truth.T @ carried.rotation))) < 0.01
     known = PoseSolver(scene.setup(), PoseSettings(orientation="known")).solve(hits)
     assert known.mode == "position" and known.orientation_cov_rad2 is None
+
+
+def test_orientation_two_poses_fit_equally_is_declined():
+    """Photodiodes 0 and 3 seen by all three lasers fix two points; photodiode 1, seen by laser
+    A alone, lies on a circle about the line through them that meets A's plane twice."""
+    scene = Scene(
+        SceneConfig(position_mm=(545.5, 248.4, -100.6), orientation_deg=(-94.5, -39.5, 76.6))
+    )
+    setup = scene.setup().with_changes(angle_noise_deg=0.0004)
+    hits = exact_hits(scene)
+    assert sorted(h.name for h in hits) == ["A0", "A1", "A3", "C0", "C3", "D0", "D3"]
+    solver = PoseSolver(setup, PoseSettings(orientation="estimate"))
+    fix = solver.solve(hits)
+    assert fix.mode == "position" and fix.orientation_cov_rad2 is None
+    # the twin is real: some restart lands on another orientation that fits as well
+    truth = setup.rotation
+    t = scene.reference_point_mm()
+    others = []
+    for deg in (5.0, 20.0, 60.0):
+        for axis in np.eye(3):
+            for sign in (1.0, -1.0):
+                start = truth @ exp_map(sign * np.deg2rad(deg) * axis)
+                sol = solve_hits(solver.model, hits, t, start, orientation=True)
+                if sol.converged and np.max(np.abs(sol.residuals)) < 1e-9:
+                    others.append(np.rad2deg(np.linalg.norm(log_map(truth.T @ sol.rotation))))
+    assert min(others) < 1e-6 and max(others) > 1.0
+
+
+def test_estimated_orientation_is_within_its_predicted_sigma():
+    """Noisy fixes of a pose whose hits determine the orientation: the error's Mahalanobis
+    distance under the reported covariance is chi-square with 3 dof (mean 3, 0.27 % above
+    14.16), started 5 deg off as a rough mount would be."""
+    scene = _three_faces_scene()
+    truth = scene.setup().rotation
+    sigma_deg = 0.0004
+    start = truth @ exp_map(np.deg2rad([3.0, -3.0, 2.0]))
+    rough = scene.setup().with_changes(
+        orientation_deg=tuple(to_euler_deg(start)), angle_noise_deg=sigma_deg
+    )
+    rng = np.random.default_rng(6)
+    d2 = []
+    for _ in range(30):
+        fix = PoseSolver(rough, PoseSettings(orientation="estimate")).solve(
+            lp.look(scene, rng, np.deg2rad(sigma_deg)).hits
+        )
+        assert fix.mode == "pose"
+        d2.append(lp.orientation_error_d2(truth, fix)[0])
+    assert 1.8 < np.mean(d2) < 4.5  # 30 draws: the mean's own std is 0.45
+    assert np.sum(np.asarray(d2) > lp.CHI2_3DOF_3SIGMA) <= 1
 
 
 def test_motion_estimator_follows_a_moving_receiver_and_reports_its_velocity():

@@ -40,6 +40,7 @@ ROTATION_TOLERANCE = 1e-10  # rad: a rotation step this small has converged too
 TWIN_STARTS_DEG = (5.0, 20.0, 60.0)
 TWIN_CHI2 = 9.0  # a second solution within this chi-square of the best one: ambiguous
 TWIN_D2 = 14.16  # ... and this far from it (chi-square 3 dof at 0.9973, "3 sigma")
+TWIN_ITERATIONS = 12  # a restart not converged by then is not taken as a second solution
 SIGMA_FLOOR_DEG = 1e-4  # a setup with angle_noise_deg = 0 still gets a finite covariance
 AMBIGUOUS = 0.9  # a runner-up this close to the worst residual: the outlier is not identifiable
 SUSPECT_PREDICTION = 3.0  # a reflection is checked only against a fix that predicts it this well
@@ -151,12 +152,14 @@ def solve_hits(
     t_ref: float = 0.0,
     seed_velocity: np.ndarray | None = None,
     prior: Prior | None = None,
+    max_iterations: int = MAX_ITERATIONS,
 ) -> Solution:
     lasers = np.array([h.laser for h in hits])
     photos = np.array([h.photo for h in hits])
     phi = np.array([h.phi_rad for h in hits])
     dt = np.array([h.t - t_ref for h in hits])
     e = model.offsets[photos]
+    e_skew = np.array([skew(x) for x in e])
     t = np.asarray(seed, float).copy()
     vel = np.zeros(3) if seed_velocity is None else np.asarray(seed_velocity, float).copy()
     rot = np.asarray(rotation, float).copy()
@@ -165,7 +168,7 @@ def solve_hits(
     if prior is not None:
         prior_w = np.linalg.cholesky(np.linalg.inv(prior.cov_rad2)).T  # W^T W = P^-1
     converged = False
-    for _ in range(MAX_ITERATIONS):
+    for _ in range(max_iterations):
         arm = e @ rot.T
         points = t + arm + (vel * dt[:, None] if velocity else 0.0)
         r, grad = model.residuals(points, lasers, phi)
@@ -173,7 +176,7 @@ def solve_hits(
         if velocity:
             blocks.append(grad * dt[:, None])
         if orientation:
-            blocks.append(-np.einsum("ij,ijk->ik", grad, rot @ np.array([skew(x) for x in e])))
+            blocks.append(-np.einsum("ij,ijk->ik", grad, rot @ e_skew))
         jac = np.hstack(blocks)
         a, b = jac * w_hit, -r * w_hit
         if orientation and prior_w is not None:
@@ -427,7 +430,9 @@ def _twin(model: HitModel, hits: list[Hit], best: Solution, cov: np.ndarray) -> 
         for deg in TWIN_STARTS_DEG:
             for sign in (1.0, -1.0):
                 start = best.rotation @ exp_map(sign * np.deg2rad(deg) * axis)
-                other = solve_hits(model, hits, best.t, start, orientation=True)
+                other = solve_hits(
+                    model, hits, best.t, start, orientation=True, max_iterations=TWIN_ITERATIONS
+                )
                 if not other.converged or _chi2(other, model.sigma_rad) > chi2 + TWIN_CHI2:
                     continue
                 e = log_map(best.rotation.T @ other.rotation)
