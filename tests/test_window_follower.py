@@ -16,7 +16,7 @@ from theodolite.dev.bench.laser import ideal_ccpu_frames
 from theodolite.laser.angles import tracking_window
 from theodolite.laser.frames import CAPTURE_FLAGS, Capture, CcpuFrameReader
 from theodolite.laser.session import (
-    REACQUIRE_AFTER_EMPTY,
+    PROBE_AFTER_EMPTY,
     RESEND_MODE_AFTER,
     TRACK_WINDOW_MARGIN_DEG,
     WIDEN_DEG_PER_REV,
@@ -97,7 +97,7 @@ PROBE = [("mode", "acquisition"), ("mode", "tracking")]
 def lose(follower: WindowFollower, port: Port) -> list[tuple]:
     """Every laser's window served empty, a revolution at a time, until the follower probes:
     what it sent, the probe (one acquisition window, then tracking again) last."""
-    for _ in range(REACQUIRE_AFTER_EMPTY):
+    for _ in range(PROBE_AFTER_EMPTY):
         for laser in range(3):
             follower(empty(laser))
             sent = port.sent()
@@ -120,7 +120,7 @@ def test_an_empty_window_is_aimed_at_the_last_hit_widened_per_revolution_and_a_m
     follower(empty(0, TRACKING | MISSED))  # not served: no revolution lost, nothing sent
     assert port.sent() == []
     c, d = captures(HERE)[1:]
-    for lost in range(1, REACQUIRE_AFTER_EMPTY):  # A's photodiodes blocked, C and D hit
+    for lost in range(1, PROBE_AFTER_EMPTY):  # A's photodiodes blocked, C and D hit
         for cap in (empty(0), tracked(c), tracked(d)):
             follower(cap)
         widened = window(a, TRACK_WINDOW_MARGIN_DEG + WIDEN_DEG_PER_REV * lost)
@@ -128,7 +128,7 @@ def test_an_empty_window_is_aimed_at_the_last_hit_widened_per_revolution_and_a_m
     assert follower.tracking  # out of view for a while: no acquisition yet
     follower(tracked(a))  # back where it left: the base margin again, still tracking
     assert port.sent() == [window(a)] and follower.tracking
-    for _ in range(REACQUIRE_AFTER_EMPTY - 1):  # the count starts again after a hit
+    for _ in range(PROBE_AFTER_EMPTY - 1):  # the count starts again after a hit
         follower(empty(0))
     assert follower.tracking
 
@@ -164,7 +164,7 @@ def test_probes_come_every_few_revolutions_while_the_kept_windows_widen():
         follower(empty(1, 0))  # the probe's acquisition window: nothing
         assert port.sent() == [] and follower.tracking
         margins.append(follower.margin_for(0))
-    step = WIDEN_DEG_PER_REV * (REACQUIRE_AFTER_EMPTY + 1)  # and the probe's revolution
+    step = WIDEN_DEG_PER_REV * (PROBE_AFTER_EMPTY + 1)  # and the probe's revolution
     assert margins == pytest.approx([TRACK_WINDOW_MARGIN_DEG + step * k for k in (1, 2, 3)])
     follower(tracked(captures(HERE)[2]))  # back: D's window narrows, the others stay wide
     assert port.sent() == [window(captures(HERE)[2])] and follower.tracking

@@ -42,7 +42,7 @@ if TYPE_CHECKING:
 
 TRACK_BAUD = 1_000_000  # the CCPU's UART (docs/ccpu.md)
 TRACK_WINDOW_MARGIN_DEG = 2.0  # tracking window: the last pulses plus this on each side
-REACQUIRE_AFTER_EMPTY = 5  # a laser's tracking windows served running empty: acquire again
+PROBE_AFTER_EMPTY = 5  # a laser's tracking windows served running empty: probe (acquisition)
 WIDEN_DEG_PER_REV = 0.5  # a lost laser's window, each side, per revolution (100 mm/s at 1 m)
 WIDEN_MAX_DEG = 10.0  # the widening's cap: wider windows would overlap each other's often
 RESEND_MODE_AFTER = 3  # captures running of the other mode than commanded: SET_MODE again
@@ -114,7 +114,7 @@ class SessionSettings:
 @dataclass(frozen=True)
 class SessionResult:
     fixes: int  # NDJSON records emitted (failed ones included)
-    summary: str  # Pipeline.summary() at the end
+    summary: str  # Pipeline.summary() and StatusWatch.summary() at the end
     error: str | None = None  # why the port stopped, when it failed (one line)
     interrupted: bool = False  # Ctrl-C ended the session
     command_errors: int | None = None  # the CCPU's count of refused commands, last STATUS
@@ -167,7 +167,7 @@ class WindowFollower:
     Losing the receiver (out of view, blocked) keeps each laser's last hit: a tracking window
     served without a hit is aimed at that hit again, widened by WIDEN_DEG_PER_REV for every
     revolution since (the motion the receiver may have made), so a receiver that comes back
-    where it left is tracked at once. A laser whose window is served REACQUIRE_AFTER_EMPTY
+    where it left is tracked at once. A laser whose window is served PROBE_AFTER_EMPTY
     times running without a hit sends a probe (the receiver may have moved elsewhere, and
     one laser's acquisition window finds it anywhere): SET_MODE acquisition and SET_MODE
     tracking back to back, so the CCPU, waiting between windows, opens one acquisition window
@@ -175,7 +175,7 @@ class WindowFollower:
     A probe's hit inside its laser's widened last window is the receiver back; one outside
     it means the receiver moved: the kept windows are dropped and the CCPU acquires until
     every laser has a new one. A probe the CCPU did not take (a tracking window was open
-    the while) costs nothing: the next comes REACQUIRE_AFTER_EMPTY revolutions later.
+    the while) costs nothing: the next comes PROBE_AFTER_EMPTY revolutions later.
 
     A command the CCPU refused (corrupted on the line; STATUS counts it) is sent again: the
     mode after RESEND_MODE_AFTER captures running of the other mode (after a switch the CCPU
@@ -244,7 +244,7 @@ class WindowFollower:
         self._empty[laser] = self._empty.get(laser, 0) + 1
         if laser in self._last:
             self._aim(self._last[laser], self.margin_for(laser))
-        if self._empty[laser] >= REACQUIRE_AFTER_EMPTY:
+        if self._empty[laser] >= PROBE_AFTER_EMPTY:
             self._probe()
 
     def _empty_acquisition(self) -> None:
