@@ -386,6 +386,31 @@ def pose_figures(quick: bool, results: dict) -> None:
         )
     )
     print(_row("  Eq. 5.3 std x/y/z", "/".join(f"{v:.3f}" for v in rep["eq53_std_mm"]), "", None))
+    if quick:
+        print(_row("thesis geometry, CCPU Verilog, typical noise", "skipped (--quick)", "", None))
+    else:
+        ver = lp.repeatability_verilog()
+        reps["typical_verilog"] = ver
+        std, ratio = ver["pose"]["measured_std_mm"], ver["pose"]["predicted_over_measured"]
+        print(
+            _row(
+                f"thesis geometry, CCPU Verilog, typical, std ({ver['pose']['fixes']})",
+                "/".join(f"{v:.3f}" for v in std),
+                "0.185/0.112/0.335",
+                ver["pose"]["fixes"] >= 200
+                and all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
+            )
+        )
+        print(
+            _row(
+                f"  predicted ({ver['sigma_deg']:.4f} deg/hit) / measured std",
+                "/".join(f"{v:.2f}" for v in ratio),
+                "0.80-1.20",
+                all(0.8 <= r <= 1.2 for r in ratio),
+            )
+        )
+        eq53_std = "/".join(f"{v:.3f}" for v in ver["eq53"]["measured_std_mm"])
+        print(_row("  Eq. 5.3 std x/y/z", eq53_std, "", None))
     rep = lp.repeatability(fixes, rng, per_laser_rad=tuple(np.deg2rad(lp.THESIS_ANGLE_STD_DEG)))
     reps["thesis_angle_noise"] = rep
     print(

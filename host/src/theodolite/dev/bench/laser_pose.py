@@ -342,6 +342,56 @@ def repeatability(
     return out
 
 
+VERILOG_REPEATABILITY_FIXES = 210
+VERILOG_REPEATABILITY_SEED = 5
+
+
+def repeatability_verilog(fixes: int = VERILOG_REPEATABILITY_FIXES) -> dict:
+    """Repeatability through the CCPU Verilog (Verilator, full scale, tracking) at the thesis
+    geometry with the scene's typical noise (wobble, encoder and photodiode jitter, comparator
+    chatter, the clock quantisation): the pose solver and Eq. 5.3 on its UART bytes. The run
+    is stored like the arm path's (dev.demo.laser.cached_simulate): a second bench reuses it."""
+    from theodolite.dev.ccpu_sim import SimRequest
+    from theodolite.dev.demo.laser import cached_simulate
+    from theodolite.laser.pipeline import EstimatorSettings, fixes_from_chunks
+
+    req = SimRequest(
+        position_mm=tuple(float(v) for v in thesis_point()),
+        baseline_mm=THESIS_BASELINE_MM,
+        noise="typical",
+        mode="tracking",
+        fixes=fixes,
+        seed=VERILOG_REPEATABILITY_SEED,
+        simulator="verilator",
+    )
+    run = cached_simulate(req, reuse=True)
+    scene = Scene(req.scene_config())
+    sigma = typical_hit_sigma_rad(scene.config)
+    setup = scene.setup().with_changes(angle_noise_deg=float(np.rad2deg(sigma)))
+    chunks = [(t, bytes.fromhex(data)) for t, data in run["rx"]]
+    out: dict = {"sigma_deg": float(np.rad2deg(sigma)), "cached": run["cached"]}
+    for name in ("pose", "eq53"):
+        records = fixes_from_chunks(setup, chunks, EstimatorSettings(name))
+        made = [r for r in records if r["position_mm"]]
+        pos = np.array([r["position_mm"] for r in made])
+        out[name] = {
+            "fixes": len(made),
+            "refused": len(records) - len(made),
+            "measured_std_mm": np.std(pos, axis=0, ddof=1).tolist(),
+            "predicted_std_mm": np.mean([r["std_mm"] for r in made], axis=0).tolist(),
+            "mean_error_mm": float(
+                np.mean(np.linalg.norm(pos - scene.reference_point_mm(), axis=1))
+            ),
+        }
+    pose = out["pose"]
+    pose["predicted_over_measured"] = (
+        np.asarray(pose["predicted_std_mm"]) / np.asarray(pose["measured_std_mm"])
+    ).tolist()
+    out["crc_errors"] = run["crc_errors"]
+    out["wall_s"] = run.get("wall_s")
+    return out
+
+
 def _with_reflection(seen: Look, rng: np.random.Generator) -> tuple[list[Hit], dict]:
     """One photodiode of one laser sees a second pulse of any strength 1-20 deg away: the
     CCPU flags it (pulses = 2) and reports the wider of the two."""
