@@ -264,20 +264,29 @@ def test_track_in_acquisition_sends_no_windows_and_reports_a_command_the_ccpu_re
 
 @pytest.mark.hdl
 def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverage(rig):
+    """A jump mid-session, far out of every tracking window: the follower's probe finds the
+    receiver elsewhere and the CCPU acquires it anew (docs/laser-tools.md, section 7)."""
     from theodolite.dev.rig import RigError
 
     target = (1150.0, -80.0, 40.0)
     with pytest.raises(RigError, match="behind the lasers"):
         rig.move((-10.0, 0.0, 0.0))
-    rig.move(target)
-    assert rig.where()[0] == pytest.approx(target)
+    before = rig.stats()
     try:
-        proc = track(rig, "--mode", "tracking", "--fixes", "3")
+        proc = track(rig, "--mode", "tracking", "--fixes", "10")
+        first = [json.loads(proc.stdout.readline()) for _ in range(2)]
+        rig.move(target)
+        assert rig.where()[0] == pytest.approx(target)
         out, err = proc.communicate(timeout=TRACK_TIMEOUT_S)
     finally:
         rig.move(POSITION)
     assert proc.returncode == 0, err
-    assert max(error_mm(f, target) for f in fixes_of(out)) < 0.5
+    assert max(error_mm(f, POSITION) for f in first) < 0.5
+    last = fixes_of(out)[-3:]
+    assert all(f["status"].startswith("ok") for f in last), out
+    assert max(error_mm(f, target) for f in last) < 0.5
+    # acquisition, tracking, the probe's two, acquisition anew, tracking
+    assert _sent(rig, before, "cmd_SET_MODE") >= 6
 
 
 @pytest.mark.hdl
