@@ -5,6 +5,7 @@ the CLI's range figures and the EEPROM image."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -79,17 +80,85 @@ def test_the_correction_generalises_between_the_trained_cells(robot3):
     _, held, weights, corr = robot3
     plain = ev_mod.evaluate(held, weights)
     corrected = ev_mod.evaluate(held, weights, "kernel", corr)
-    assert corrected.rms < 0.6 * plain.rms  # robot 3: 0.40x in the bench
+    assert corrected.rms < 0.6 * plain.rms  # robot 3: 0.47x in the bench
     stats = corrected.range_stats()
-    assert stats["range_rel_rms"] < 0.25 and 0 < stats["range_flagged_share"] < 0.2
+    assert stats["range_rel_rms"] < 0.10 and 0 < stats["range_nearer_share"] < 0.2
+    assert 0 < stats["range_refused_share"] < 1  # robot 3 has sectors without range
 
 
 def test_saturated_readings_are_flagged_nearer_with_an_upper_bound(robot3):
-    _, _, weights, corr = robot3
-    s = np.array([[1023, 400, 0, 0, 0, 0, 0, 300], [600, 400, 0, 0, 0, 0, 0, 300]])
-    res = correction.range_batch(s, correction.saturation_mask(s), weights, corr)
+    _, held, weights, corr = robot3
+    res = correction.range_batch(
+        held.intensities, np.zeros(len(held.intensities), int), weights, corr
+    )
+    s = held.intensities[res.status == correction.RANGE_STATUS["OK"]][:1].repeat(2, axis=0)
+    res = correction.range_batch(s, [0b1, 0], weights, corr)  # IR1 saturated, then not
     assert res.status.tolist() == [correction.RANGE_STATUS["NEARER"], correction.RANGE_STATUS["OK"]]
-    assert res.range_01mm[0] > 0
+    assert res.range_01mm[0] == res.range_01mm[1] > 0
+
+
+@pytest.mark.parametrize("seed", [2, 4])
+def test_fit_refuses_range_only_where_the_training_readings_miss_it(seed):
+    """Robot 2's intensities give range everywhere: no node unresolved. Robot 4's do not
+    between 7.5 and 15 deg (its strongest receiver reads more at 19.5 cm than at 5.5 cm):
+    those nodes are unresolved, and what the board still reports meets the target."""
+    from theodolite.bearing import kernel
+    from theodolite.dev.bench import range_correction as rc
+
+    train = rc.robot_data(seed, "range")
+    weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq")).weights
+    raw, status, _ = kernel.bearing_batch_raw(train.intensities, weights)
+    ok = status == kernel.STATUS_OK
+    corr = fit_correction(train, weights)
+    rms = correction.node_rel_rms(
+        corr,
+        train.distance_cm,
+        raw,
+        ok,
+        train.intensities,
+        correction.saturation_mask(train.intensities),
+    )
+    resolved = ~np.array(corr.unresolved)
+    assert np.all(rms[resolved] <= correction.UNRESOLVED_REL_RMS)
+    reported = ev_mod.evaluate(train, weights, "kernel", corr).range_stats()
+    everywhere = fit_correction(train, weights, unresolved_rel_rms=np.inf)
+    if seed == 2:
+        assert resolved.all() and corr == everywhere
+    else:
+        assert corr.unresolved[5] and corr.unresolved[6] and resolved.any()
+        assert reported["range_rel_rms"] <= correction.RANGE_TARGET_REL
+        unrefused = ev_mod.evaluate(train, weights, "kernel", everywhere).range_stats()
+        assert unrefused["range_rel_rms"] > 2 * correction.RANGE_TARGET_REL
+
+
+def test_an_unresolved_node_refuses_range_and_keeps_the_bearing(robot3):
+    """G = -128 at a node: range NONE (0) on its two segments, everything else as with G = 0
+    there, the corrected bearing included."""
+    from theodolite.bearing import kernel
+
+    _, held, weights, corr = robot3
+    g = list(corr.without_refusal().gain_q5)
+    g[6] = 0
+    free = replace(corr, gain_q5=tuple(g))
+    g[6] = correction.UNRESOLVED
+    one = replace(corr, gain_q5=tuple(g))
+    s, sat = held.intensities, correction.saturation_mask(held.intensities)
+    a, b = (
+        correction.range_batch(s, sat, weights, one),
+        correction.range_batch(s, sat, weights, free),
+    )
+    raw, status, _ = kernel.bearing_batch_raw(s, weights)
+    it, _ = correction.theta_node(raw)
+    sector = ((it == 5) | (it == 6)) & (status == kernel.STATUS_OK)
+    assert sector.sum() > 20 and (~sector).sum() > 20
+    assert np.any(b.status[sector] == correction.RANGE_STATUS["OK"])  # range there before
+    np.testing.assert_array_equal(a.angle, b.angle)
+    assert (
+        np.all(a.status[sector] == correction.RANGE_STATUS["NONE"])
+        and not a.range_01mm[sector].any()
+    )
+    np.testing.assert_array_equal(a.status[~sector], b.status[~sector])
+    np.testing.assert_array_equal(a.range_01mm[~sector], b.range_01mm[~sector])
 
 
 def test_a_stronger_neighbour_reads_nearer_and_its_gain_undoes_it(robot3):
@@ -118,7 +187,7 @@ def test_cli_calibrate_with_correction_then_evaluate_json(tmp_path, capsys):
     train, held = tmp_path / "range.csv", tmp_path / "between.csv"
     for plan, path, noise in (("range", train, "5"), ("range-between", held, "105")):
         assert cli_main(
-            ["bearing", "simulate-dataset", "--robot-seed", "5", "--plan", plan,
+            ["bearing", "simulate-dataset", "--robot-seed", "2", "--plan", plan,
              "--noise-seed", noise, "-o", str(path)]
         ) == 0  # fmt: skip
     out = tmp_path / "w.json"
@@ -131,4 +200,5 @@ def test_cli_calibrate_with_correction_then_evaluate_json(tmp_path, capsys):
     figures = json.loads(capsys.readouterr().out)
     for key in ("rms_deg", "range_rms_cm", "range_rel_rms", "range_max_rel_error"):
         assert figures[key] > 0
+    assert 0 <= figures["range_refused_share"] < 1 and 0 < figures["range_nearer_share"] < 1
     assert set(figures["range_by_distance"]) == {f"{d:g}" for d in np.arange(5.5, 20, 1.0)}

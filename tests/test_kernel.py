@@ -283,6 +283,32 @@ def test_range_and_corrected_bearing_match_the_c_on_100000_vectors(ckernel):
 
 
 @pytest.mark.cfw
+def test_robot_4s_unresolved_sector_reports_no_range_on_the_c_and_the_twin(ckernel):
+    """Robot 4 fitted as in the bench: on its held-out plan the C and the numpy twin agree
+    bit for bit, and both report range NONE (0) wherever the raw bearing's segment touches
+    an unresolved node, with the corrected bearing still applied."""
+    from theodolite.bearing import correction
+    from theodolite.bearing.calibration import FitSettings, fit, fit_correction
+    from theodolite.dev.bench import range_correction as rc
+
+    train, held = rc.robot_data(4, "range"), rc.robot_data(4, "range-between")
+    weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq")).weights
+    corr = fit_correction(train, weights)
+    s, sat = held.intensities, correction.saturation_mask(held.intensities)
+    angle, status, range_01mm, range_status = ckernel.c_range_batch(s, sat, weights, corr)
+    twin = correction.range_batch(s, sat, weights, corr)
+    np.testing.assert_array_equal(angle, twin.angle)
+    np.testing.assert_array_equal(range_01mm, twin.range_01mm)
+    np.testing.assert_array_equal(range_status, twin.status)
+    raw, _, _ = kernel.bearing_batch_raw(s, weights)
+    refused = correction.refused(corr, raw) & (status == kernel.STATUS_OK)
+    assert 0 < refused.sum() < len(s)
+    assert np.all(range_status[refused] == correction.RANGE_STATUS["NONE"])
+    assert not range_01mm[refused].any()
+    assert np.any(angle[refused] != raw[refused])  # the bearing correction still runs
+
+
+@pytest.mark.cfw
 def test_log2_matches_the_c_over_its_whole_input_range(ckernel):
     from theodolite.bearing import correction
 

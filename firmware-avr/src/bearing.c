@@ -466,28 +466,42 @@ static inline __attribute__((always_inline)) void range(const bearing_correction
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
     int16_t h0 = k->h[l.i], h1 = k->h[l.i + 1]; /* 0..32767: the difference fits int16 */
     int16_t h = l.f == 256 ? h1 : (int16_t)(h0 + mulhi_floor((int16_t)(h1 - h0), (uint8_t)l.f));
-    int16_t g = lerp8(k->g[t.i], k->g[t.i + 1], t.f) >> 2;
+    /* an unresolved node (CORR_G_UNRESOLVED): no range on its segments, and G = 0 there in y,
+     * which still places the bearing correction (the host fits C with this y) */
+    int8_t g0 = k->g[t.i], g1 = k->g[t.i + 1];
+    uint8_t resolved = 1;
+    if (g0 == CORR_G_UNRESOLVED) {
+        g0 = 0;
+        resolved = 0;
+    }
+    if (g1 == CORR_G_UNRESOLVED) {
+        g1 = 0;
+        resolved = 0;
+    }
+    int16_t g = lerp8(g0, g1, t.f) >> 2;
     int16_t y = (int16_t)(uint16_t)((uint16_t)h + (uint16_t)g); /* may wrap above 32767 */
     if (y < 0) {
         y = (h > 0 && g > 0) ? 32767 : 0; /* wrapped past 32767, or truly negative */
     }
-    /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
-    uint8_t n = (uint8_t)((uint8_t)((uint16_t)y >> 8) >> 3);
-    uint8_t i = (uint8_t)((uint16_t)((uint16_t)y << 5) >> 9); /* (y & 2047) >> 4 */
-    uint16_t e = TABLE_U16(exp2_table, i);
-    uint16_t r;
-    if (n >= 14) {
-        r = n == 14 ? e : (e & 0x8000u ? 0xFFFFu : (uint16_t)(e << 1)); /* n <= 15 */
-    } else {
-        r = (uint16_t)((e >> (13 - n)) + 1u) >> 1; /* (e + 2^(13-n)) >> (14-n) */
-    }
-    out->range = r;
-    if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
-        out->range_status = MONA_RANGE_STATUS_NEARER;
-    } else if (ell < (4u << 8)) {
-        out->range_status = MONA_RANGE_STATUS_FARTHER;
-    } else {
-        out->range_status = MONA_RANGE_STATUS_OK;
+    if (resolved) {
+        /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
+        uint8_t n = (uint8_t)((uint8_t)((uint16_t)y >> 8) >> 3);
+        uint8_t i = (uint8_t)((uint16_t)((uint16_t)y << 5) >> 9); /* (y & 2047) >> 4 */
+        uint16_t e = TABLE_U16(exp2_table, i);
+        uint16_t r;
+        if (n >= 14) {
+            r = n == 14 ? e : (e & 0x8000u ? 0xFFFFu : (uint16_t)(e << 1)); /* n <= 15 */
+        } else {
+            r = (uint16_t)((e >> (13 - n)) + 1u) >> 1; /* (e + 2^(13-n)) >> (14-n) */
+        }
+        out->range = r;
+        if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
+            out->range_status = MONA_RANGE_STATUS_NEARER;
+        } else if (ell < (4u << 8)) {
+            out->range_status = MONA_RANGE_STATUS_FARTHER;
+        } else {
+            out->range_status = MONA_RANGE_STATUS_OK;
+        }
     }
     if (k->flags & CORR_FLAG_BEARING) {
         /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */

@@ -60,11 +60,14 @@ typedef struct {
 #define CORR_L_NODES 9u
 #define CORR_T_NODES 9u
 #define CORR_Y_NODES 5u
+/* G = -128 marks a theta node where calibration cannot resolve range: the segments on
+ * either side of it report range NONE (range 0), the bearing correction still applies. */
+#define CORR_G_UNRESOLVED (-128)
 #define CORR_FLAG_RANGE 1u
 #define CORR_FLAG_BEARING 2u
 typedef struct {
     int16_t h[CORR_L_NODES];              /* log2(range / 0.1 mm), Q11 */
-    int8_t g[CORR_T_NODES];               /* log2 units, Q5 */
+    int8_t g[CORR_T_NODES];               /* log2 units, Q5; CORR_G_UNRESOLVED: no range */
     int8_t c[CORR_T_NODES][CORR_Y_NODES]; /* bearing correction, 64 bam16 steps */
     uint8_t flags;                        /* CORR_FLAG_* */
     uint16_t emitter_gain;                /* this robot's own emitter, Q2.14: kept for the host */

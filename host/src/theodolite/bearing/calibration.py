@@ -159,9 +159,13 @@ class Calibration:
 
 
 def fit_correction(
-    train: ds_mod.Dataset, weights: Weights, emitter_gain: float = 1.0
+    train: ds_mod.Dataset,
+    weights: Weights,
+    emitter_gain: float = 1.0,
+    unresolved_rel_rms: float = corr_mod.UNRESOLVED_REL_RMS,
 ) -> corr_mod.Correction:
-    """The range model and bearing correction on top of fitted weights (front window)."""
+    """The range model and bearing correction on top of fitted weights (front window);
+    unresolved_rel_rms: see correction.fit (math.inf: no sector refused)."""
     from theodolite.bearing import kernel
 
     if weights.window != "front":
@@ -175,6 +179,7 @@ def fit_correction(
         train.intensities,
         corr_mod.saturation_mask(train.intensities),
         emitter_gain,
+        unresolved_rel_rms,
     )
 
 

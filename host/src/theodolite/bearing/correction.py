@@ -50,6 +50,12 @@ REG_H, REG_G, REG_C = 0.02, 0.2, 0.02  # second-difference penalties (per sqrt(r
 # flag for datasets, which keep counts only (the firmware flags any sample at 1023).
 SATURATED_COUNTS = 1000
 MIN_READINGS = 20  # the penalties make the tables well posed; fewer readings say too little
+# G = -128 marks a theta node where calibration shows the intensities cannot give range
+# (docs/bearing-calibration.md, "Unresolved sectors"): the board reports range NONE there.
+UNRESOLVED = -128
+RANGE_TARGET_REL = 0.10  # issue 18's range target (relative RMS)
+UNRESOLVED_REL_RMS = 1.5 * RANGE_TARGET_REL  # per node, on the training plan: chosen there
+MIN_NODE_READINGS = 10  # a node that fewer readings lean on has no evidence of range
 
 
 class CorrectionError(WeightsError):
@@ -88,6 +94,16 @@ class Correction:
     @property
     def flags(self) -> int:
         return int(self.range_on) | int(self.bearing_on) << 1
+
+    @property
+    def unresolved(self) -> tuple[bool, ...]:
+        """Per theta node: no range there (G = UNRESOLVED)."""
+        return tuple(v == UNRESOLVED for v in self.gain_q5)
+
+    def without_refusal(self) -> Correction:
+        """The same tables with no node unresolved (G = 0 there, the y the kernel computes):
+        what the board would report if it did not refuse range."""
+        return replace(self, gain_q5=tuple(0 if v == UNRESOLVED else v for v in self.gain_q5))
 
     def gain_code(self) -> int:
         """emitter_gain in Q2.14 (u16), as the EEPROM record keeps it."""
@@ -221,6 +237,8 @@ def apply(
     h = np.array(corr.range_q11, dtype=np.int64)
     g = np.array(corr.gain_q5, dtype=np.int64)
     it, ft = theta_node(angle)
+    refuse = refused(corr, angle)
+    g = np.where(g == UNRESOLVED, 0, g)  # y still serves C: G = 0 there, as in the fit
     y = h[il] + (((h[il + 1] - h[il]) * fl) >> 8) + ((g[it] * (256 - ft) + g[it + 1] * ft) >> 2)
     y = np.clip(y, 0, 32767)
     rng = exp2_range(y)
@@ -230,7 +248,7 @@ def apply(
         RANGE_STATUS["NEARER"],
         np.where(ell < L_ORIGIN, RANGE_STATUS["FARTHER"], RANGE_STATUS["OK"]),
     )
-    status = np.where(live, status, RANGE_STATUS["NONE"])
+    status = np.where(live & ~refuse, status, RANGE_STATUS["NONE"])
     out_angle = angle
     if corr.bearing_on:
         c = np.array(corr.bearing_steps, dtype=np.int64).reshape(THETA_NODES, Y_NODES)
@@ -241,7 +259,7 @@ def apply(
         out_angle = np.where(live, angle + delta, angle)
     return RangeResult(
         ((out_angle + 32768) % 65536 - 32768).astype(np.int16),
-        np.where(live, rng, 0).astype(np.uint16),
+        np.where(live & ~refuse, rng, 0).astype(np.uint16),
         status.astype(np.uint8),
         y,
     )
@@ -292,6 +310,48 @@ def _solve(a: np.ndarray, b: np.ndarray, penalties: list[np.ndarray]) -> np.ndar
     return np.linalg.lstsq(lhs, rhs, rcond=None)[0]
 
 
+def _fit_range(il, fl, it, ft, distance_cm: np.ndarray) -> tuple[tuple, tuple]:
+    """H and G (as stored) fitted on the rows given (node indices and fractions)."""
+    a = np.hstack([_hat(il, fl, L_NODES), _hat(it, ft, THETA_NODES)])
+    target = np.log2(np.asarray(distance_cm, dtype=float) * 100.0)
+    zero_mean = np.concatenate([np.zeros(L_NODES), np.ones(THETA_NODES)])[None, :] * 10.0
+    pen_h = np.hstack([_diff2(L_NODES) * REG_H, np.zeros((L_NODES - 2, THETA_NODES))])
+    pen_g = np.hstack([np.zeros((THETA_NODES - 2, L_NODES)), _diff2(THETA_NODES) * REG_G])
+    x = _solve(a, target, [zero_mean / math.sqrt(a.shape[0]), pen_h, pen_g])
+    h = tuple(int(v) for v in np.clip(np.round(x[:L_NODES] * 2048), 0, 32767))
+    # -128 is reserved: it marks an unresolved node
+    g = tuple(int(v) for v in np.clip(np.round(x[L_NODES:] * 32), UNRESOLVED + 1, 127))
+    return h, g
+
+
+def _nearest_node(raw_angle: np.ndarray) -> np.ndarray:
+    """The theta node each reading leans on most (interpolation weight >= 0.5)."""
+    it, ft = theta_node(raw_angle)
+    return np.where(ft >= 128, it + 1, it)
+
+
+def node_rel_rms(corr: Correction, distance_cm, raw_angle, ok, intensities, saturated):
+    """Per theta node, the relative range RMS of the readings the board reports (status OK)
+    that lean most on it; infinite where fewer than MIN_NODE_READINGS do (no evidence)."""
+    res = apply(corr, raw_angle, ok, intensities, saturated)
+    reported = res.status == RANGE_STATUS["OK"]
+    rel = res.range_01mm / (np.asarray(distance_cm, dtype=float) * 100.0) - 1.0
+    nearest = _nearest_node(raw_angle)
+    out = np.full(THETA_NODES, np.inf)
+    for k in range(THETA_NODES):
+        e = rel[reported & (nearest == k)]
+        if e.size >= MIN_NODE_READINGS:
+            out[k] = float(np.sqrt(np.mean(e**2)))
+    return out
+
+
+def refused(corr: Correction, raw_angle) -> np.ndarray:
+    """Rows whose theta segment has an unresolved node: the board refuses their range."""
+    bad = np.array(corr.gain_q5) == UNRESOLVED
+    it, _ = theta_node(raw_angle)
+    return bad[it] | bad[it + 1]
+
+
 def fit(
     angle_deg: np.ndarray,
     distance_cm: np.ndarray,
@@ -300,11 +360,17 @@ def fit(
     intensities: np.ndarray,
     saturated: np.ndarray,
     emitter_gain: float = 1.0,
+    unresolved_rel_rms: float = UNRESOLVED_REL_RMS,
 ) -> Correction:
     """Range model and bearing correction for one robot's calibration data (raw_angle: the
-    kernel's Eq. 3 bearing with the fitted weights, bam16)."""
+    kernel's Eq. 3 bearing with the fitted weights, bam16). H and G are fitted on the
+    unsaturated readings; while some theta node's readings miss the range by more than
+    unresolved_rel_rms (node_rel_rms; math.inf: never), the worst is marked UNRESOLVED and
+    H and G fitted again on the readings the board still reports. Then C on every reading,
+    with the y the kernel computes (G = 0 at an unresolved node)."""
     s = np.asarray(intensities, dtype=np.int64)
     ok = np.asarray(ok, dtype=bool)
+    distance_cm = np.asarray(distance_cm, dtype=float)
     total = s[:, 0] + s[:, 1] + s[:, 2] + s[:, 6] + s[:, 7]
     sat = (np.asarray(saturated, dtype=np.int64) & FRONT_MASK) != 0
     use = ok & (total > 0)
@@ -316,15 +382,25 @@ def fit(
         )
     it, ft = theta_node(raw_angle)
     il, fl = l_node(log2_q8(total))
-    a = np.hstack([_hat(il[clean], fl[clean], L_NODES), _hat(it[clean], ft[clean], THETA_NODES)])
-    target = np.log2(np.asarray(distance_cm, dtype=float)[clean] * 100.0)
-    zero_mean = np.concatenate([np.zeros(L_NODES), np.ones(THETA_NODES)])[None, :] * 10.0
-    pen_h = np.hstack([_diff2(L_NODES) * REG_H, np.zeros((L_NODES - 2, THETA_NODES))])
-    pen_g = np.hstack([np.zeros((THETA_NODES - 2, L_NODES)), _diff2(THETA_NODES) * REG_G])
-    x = _solve(a, target, [zero_mean / math.sqrt(a.shape[0]), pen_h, pen_g])
-    h = tuple(int(v) for v in np.clip(np.round(x[:L_NODES] * 2048), 0, 32767))
-    g = tuple(int(v) for v in np.clip(np.round(x[L_NODES:] * 32), -128, 127))
-    ranged = Correction(h, g, range_on=True, emitter_gain=emitter_gain)
+    bad = np.zeros(THETA_NODES, dtype=bool)  # the nodes marked unresolved so far
+
+    def range_model(rows: np.ndarray) -> Correction:
+        h, g = _fit_range(il[rows], fl[rows], it[rows], ft[rows], distance_cm[rows])
+        g = tuple(UNRESOLVED if b else v for v, b in zip(g, bad, strict=True))
+        return Correction(h, g, range_on=True, emitter_gain=emitter_gain)
+
+    ranged = range_model(clean)
+    while True:
+        rms = np.where(bad, 0.0, node_rel_rms(ranged, distance_cm, raw_angle, ok, s, saturated))
+        worst = int(np.argmax(rms))
+        if rms[worst] <= unresolved_rel_rms:
+            break
+        bad[worst] = True  # one at a time: the refit without it may bring its neighbours in
+        kept = clean & ~(bad[it] | bad[it + 1])  # the readings the board still reports
+        if kept.sum() < MIN_READINGS:
+            ranged = replace(ranged, gain_q5=(UNRESOLVED,) * THETA_NODES)
+            break
+        ranged = range_model(kept)
     y = apply(ranged, raw_angle, ok, s, saturated).y_q11
     iy, fy = y_node(y)
     wt, wy = _hat(it[use], ft[use], THETA_NODES), _hat(iy[use], fy[use], Y_NODES)

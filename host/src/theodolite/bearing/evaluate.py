@@ -81,18 +81,26 @@ class Evaluation:
         return "range_cm" in self.extra
 
     def range_stats(self, rows=None) -> dict:
-        """Range errors over the unflagged readings (status OK) of `rows` (default all):
-        RMS in cm, relative RMS and largest relative error; flagged share of all rows."""
+        """Range errors over the unflagged readings (status OK, what the board reports) of
+        `rows` (default all): RMS in cm, relative RMS and largest relative error; flagged
+        share of all rows (nearer, farther, refused, none); the share flagged nearer
+        (saturated or above the table); and the share of the other readings (unsaturated, in
+        the table) that the board refuses as unresolved (docs/bearing-calibration.md)."""
         rows = np.ones(self.m, dtype=bool) if rows is None else rows
-        ok = rows & (self.extra["range_status"] == corr_mod.RANGE_STATUS["OK"])
+        status, unrefused = self.extra["range_status"], self.extra["range_status_unrefused"]
+        ok = rows & (status == corr_mod.RANGE_STATUS["OK"])
+        would = rows & (unrefused == corr_mod.RANGE_STATUS["OK"])
         err = self.extra["range_cm"][ok] - self.distance_cm[ok]
         rel = err / self.distance_cm[ok]
         n = int(rows.sum())
+        nearer = unrefused[rows] == corr_mod.RANGE_STATUS["NEARER"]
         return {
             "range_rms_cm": float(np.sqrt(np.mean(err**2))) if err.size else None,
             "range_rel_rms": float(np.sqrt(np.mean(rel**2))) if rel.size else None,
             "range_max_rel_error": float(np.max(np.abs(rel))) if rel.size else None,
             "range_flagged_share": float(1 - ok.sum() / n) if n else 0.0,
+            "range_nearer_share": float(np.mean(nearer)) if n else 0.0,
+            "range_refused_share": float(1 - ok.sum() / would.sum()) if would.any() else 0.0,
         }
 
     def range_by_distance(self) -> dict[float, dict]:
@@ -138,19 +146,22 @@ def evaluate(
         raise TheodoliteError(
             "the range model and correction run on the kernel: use --engine kernel"
         )
-    s = np.asarray(dataset.intensities)
-    res = corr_mod.range_batch(
-        s.astype(np.int64),
-        corr_mod.saturation_mask(s),
-        weights,
-        correction,
-        corr_mod.gain_q8(neighbour_gain),
-    )
+    s = np.asarray(dataset.intensities).astype(np.int64)
+    mask, gain = corr_mod.saturation_mask(s), corr_mod.gain_q8(neighbour_gain)
+    res = corr_mod.range_batch(s, mask, weights, correction, gain)
+    # the status each reading would have without the unresolved sectors (same y and angle)
+    free = res
+    if any(correction.unresolved):
+        free = corr_mod.range_batch(s, mask, weights, correction.without_refusal(), gain)
     from theodolite.bearing import kernel
 
     seen = np.asarray(res.bearing_status) != kernel.NO_NEIGHBOUR
     est = np.where(seen, res.angle.astype(np.float64) * kernel.BAM16_DEG, 0.0)
-    extra = {"range_cm": res.range_01mm.astype(np.float64) / 100.0, "range_status": res.status}
+    extra = {
+        "range_cm": res.range_01mm.astype(np.float64) / 100.0,
+        "range_status": res.status,
+        "range_status_unrefused": free.status,
+    }
     errors = model.wrap_deg(dataset.angle_deg - est)
     return Evaluation(engine, dataset.angle_deg, dataset.distance_cm, errors, seen, extra)
 

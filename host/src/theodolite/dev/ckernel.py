@@ -144,13 +144,16 @@ def c_log2_q8(v: int) -> int:
 
 
 def random_correction(rng: np.random.Generator) -> corr_mod.Correction:
-    """A correction with random tables: plausible (falling H) or anywhere in the types' range."""
+    """A correction with random tables: plausible (falling H) or anywhere in the types' range,
+    in half of them with unresolved G nodes."""
     wild = rng.random() < 0.3
     if wild:
         h = rng.integers(0, 32768, corr_mod.L_NODES)
     else:
         h = 26000 - np.arange(corr_mod.L_NODES) * 1000 + rng.integers(-400, 400, corr_mod.L_NODES)
     g = rng.integers(-128 if wild else -40, 128 if wild else 40, corr_mod.THETA_NODES)
+    if rng.random() < 0.5:  # unresolved nodes: range NONE on their segments
+        g[rng.random(corr_mod.THETA_NODES) < 0.3] = corr_mod.UNRESOLVED
     c = rng.integers(-128 if wild else -30, 128 if wild else 30, corr_mod.THETA_NODES * 5)
     flags = int(rng.integers(1, 4))
     return corr_mod.Correction(

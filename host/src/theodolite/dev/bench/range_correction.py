@@ -10,6 +10,7 @@ without and with its gain (measured in the rig against the reference emitter).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -35,6 +36,7 @@ class RobotResult:
     seed: int
     plain: ev_mod.Evaluation  # eta-lambda on the held-out plan
     corrected: ev_mod.Evaluation  # the same weights + correction
+    unrefused: ev_mod.Evaluation  # the same, fitted with no sector refused (range everywhere)
     neighbours: dict  # gain -> (uncompensated, compensated) Evaluation
     measured_gain: dict  # gain -> the gain measured in the rig
 
@@ -67,6 +69,7 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     held = robot_data(seed, "range-between")
     weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq", seed=fit_seed)).weights
     corr = fit_correction(train, weights)
+    everywhere = fit_correction(train, weights, unresolved_rel_rms=math.inf)
     neighbours = {}
     for g, measured in gains.items():
         data = robot_data(seed, "range-between", g)
@@ -78,6 +81,7 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
         seed,
         ev_mod.evaluate(held, weights, "kernel"),
         ev_mod.evaluate(held, weights, "kernel", corr),
+        ev_mod.evaluate(held, weights, "kernel", everywhere),
         neighbours,
         gains,
     )
@@ -94,6 +98,19 @@ def run_all(robots: int, fit_seed: int = 0) -> list[RobotResult]:
     return out
 
 
+def _pooled(evs: list[ev_mod.Evaluation]) -> ev_mod.Evaluation:
+    """One evaluation of all the robots' readings together."""
+    cat = np.concatenate
+    return ev_mod.Evaluation(
+        evs[0].engine,
+        cat([ev.angle_deg for ev in evs]),
+        cat([ev.distance_cm for ev in evs]),
+        cat([ev.errors for ev in evs]),
+        cat([ev.valid for ev in evs]),
+        {k: cat([ev.extra[k] for ev in evs]) for k in evs[0].extra},
+    )
+
+
 def _pct(v) -> str:
     return "   -" if v is None else f"{v:6.1%}"
 
@@ -106,17 +123,28 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "range, judged on plan range-between (angles and distances between the trained ones), "
         "firmware kernel",
         f"{'robot':>5} {'eta-lambda':>11} {'corrected':>10} {'ratio':>7} {'range rel':>10}"
-        f" {'RMS cm':>7} {'max rel':>8} {'flagged':>8}",
+        f" {'RMS cm':>7} {'max rel':>8} {'nearer':>7} {'refused':>8} {'unrefused':>10}",
     ]
     for r in results:
         st = r.corrected.range_stats()
         lines.append(
             f"{r.seed:5d} {r.plain.rms:10.3f}d {r.corrected.rms:9.3f}d {r.ratio:7.3f}"
             f" {_pct(st['range_rel_rms']):>10} {st['range_rms_cm'] or 0:7.3f}"
-            f" {_pct(st['range_max_rel_error']):>8} {st['range_flagged_share']:8.1%}"
+            f" {_pct(st['range_max_rel_error']):>8} {st['range_nearer_share']:7.1%}"
+            f" {st['range_refused_share']:8.1%}"
+            f" {_pct(r.unrefused.range_stats()['range_rel_rms']):>10}"
         )
+    lines.append(
+        "(range rel, RMS cm, max rel: the readings the board reports (status OK); nearer: "
+        "saturated or above the table; refused: of the other readings, the share in a sector "
+        "calibration marked unresolved (range NONE); unrefused: rel RMS over all those other "
+        "readings with the fit that refuses no sector)"
+    )
     ratios = [r.ratio for r in results]
-    rel = [r.corrected.range_stats()["range_rel_rms"] or 0.0 for r in results]
+    stats = [r.corrected.range_stats() for r in results]
+    rel = [st["range_rel_rms"] or 0.0 for st in stats]
+    unrefused = [r.unrefused.range_stats()["range_rel_rms"] or 0.0 for r in results]
+    refused = [st["range_refused_share"] for st in stats]
     worst = results[int(np.argmax(ratios))].seed
     lines.append(
         f"bearing ratio corrected / eta-lambda: median {np.median(ratios):.3f} (target <= "
@@ -124,25 +152,23 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         f"{RATIO_WORST_TARGET})"
     )
     lines.append(
-        f"range relative RMS (unflagged readings): median {np.median(rel):.1%}, worst "
+        f"range relative RMS (reported readings): median {np.median(rel):.1%}, worst "
         f"{max(rel):.1%} (target <= {RANGE_TARGET:.0%}); robots within: "
-        f"{sum(v <= RANGE_TARGET for v in rel)} of {len(rel)}"
+        f"{sum(v <= RANGE_TARGET for v in rel)} of {len(rel)}; refused as unresolved: median "
+        f"{np.median(refused):.1%}, worst {max(refused):.1%}"
     )
-    lines += ["", "range by distance, all robots pooled (unflagged readings):"]
-    dists = np.unique(results[0].corrected.distance_cm)
-    lines.append(f"{'cm':>5} {'rel RMS':>8} {'flagged':>8}")
-    for d in dists:
-        errs, flagged, n = [], 0, 0
-        for r in results:
-            ev = r.corrected
-            at = ev.distance_cm == d
-            ok = at & (ev.extra["range_status"] == corr_mod.RANGE_STATUS["OK"])
-            errs.append((ev.extra["range_cm"][ok] - d) / d)
-            flagged += int(at.sum() - ok.sum())
-            n += int(at.sum())
-        e = np.concatenate(errs)
-        rms = float(np.sqrt(np.mean(e**2))) if e.size else None
-        lines.append(f"{d:5g} {_pct(rms):>8} {flagged / n:8.1%}")
+    lines.append(
+        f"range relative RMS (all unsaturated readings, no sector refused: the target as the "
+        f"issue writes it): median {np.median(unrefused):.1%}, worst {max(unrefused):.1%}; "
+        f"robots within: {sum(v <= RANGE_TARGET for v in unrefused)} of {len(unrefused)}"
+    )
+    lines += ["", "range by distance, all robots pooled (rel RMS of the reported readings):"]
+    lines.append(f"{'cm':>5} {'rel RMS':>8} {'flagged':>8} {'nearer':>7} {'refused':>8}")
+    for d, st in _pooled([r.corrected for r in results]).range_by_distance().items():
+        lines.append(
+            f"{d:5g} {_pct(st['range_rel_rms']):>8} {st['range_flagged_share']:8.1%}"
+            f" {st['range_nearer_share']:7.1%} {st['range_refused_share']:8.1%}"
+        )
     lines += ["", "neighbour emitter unlike the calibration one (medians over robots):"]
     lines.append(f"{'gain':>5} {'rig':>6} {'bearing':>8} {'range rel':>10} {'with gain':>10}")
     base_b = np.median([r.corrected.rms for r in results])
@@ -152,6 +178,10 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "corrected_ratio_worst": f"{max(ratios):.3f}",
         "range_rel_rms_median": f"{np.median(rel):.4f}",
         "range_rel_rms_worst": f"{max(rel):.4f}",
+        "range_refused_median": f"{np.median(refused):.4f}",
+        "range_refused_worst": f"{max(refused):.4f}",
+        "range_rel_rms_unrefused_median": f"{np.median(unrefused):.4f}",
+        "range_rel_rms_unrefused_worst": f"{max(unrefused):.4f}",
     }
     for g in NEIGHBOUR_GAINS:
         raw = [r.neighbours[g][0] for r in results]
