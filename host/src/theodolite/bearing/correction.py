@@ -14,7 +14,10 @@ dependence of the window's sum: narrow receivers), C a 9 x 5 table over theta an
 ends. The host fits the tables by regularised linear least squares on the calibration data
 (`fit`); correction off is Eq. 1-3 unchanged. A reading whose window has a saturated sensor,
 or an intensity above the table, is reported as nearer than its range ("NEARER"): the sum is
-then an underestimate, so the range is an upper bound, never a made-up figure.
+then an underestimate, so the range is an upper bound, never a made-up figure. Where the
+calibration readings show that the intensities do not give range (a theta node whose
+readings miss it by more than 1.5 x the 10% target), the fit stores G = -128 at that node
+and the board reports no range ("NONE") on its segments; y counts it as G = 0 for C.
 """
 
 from __future__ import annotations

@@ -56,9 +56,10 @@ def _fmt_opt(v, spec: str) -> str:
 
 
 def range_table(ev: Evaluation) -> str:
-    """Range error per distance: relative RMS and RMS (cm) over the unflagged readings, and
-    the share of readings flagged nearer/farther than (saturated or beyond the table)."""
-    header = ["distance (cm)", "rel RMS", "RMS (cm)", "max rel", "flagged"]
+    """Range error per distance: relative RMS and RMS (cm) over the unflagged readings, the
+    share of readings flagged (nearer/farther than: saturated or beyond the table; or no
+    range: an unresolved sector), and of the unsaturated ones the share refused."""
+    header = ["distance (cm)", "rel RMS", "RMS (cm)", "max rel", "flagged", "refused"]
     rows = []
     for d, st in [*ev.range_by_distance().items(), ("all", ev.range_stats())]:
         rows.append(
@@ -68,6 +69,7 @@ def range_table(ev: Evaluation) -> str:
                 _fmt_opt(st["range_rms_cm"], ".3f"),
                 _fmt_opt(st["range_max_rel_error"], ".1%"),
                 f"{st['range_flagged_share']:.0%}",
+                f"{st['range_refused_share']:.0%}",
             ]
         )
     return _grid(header, rows)

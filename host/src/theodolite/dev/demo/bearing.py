@@ -474,7 +474,8 @@ def range_tables(cfg: BearingConfig, ranged: dict, out: Path) -> tuple[str, dict
         "range_by_distance",
         f"Range and bearing on board per distance, plan {cfg.range_heldout.name} "
         "(angles and distances between the trained ones): range error over the unflagged "
-        "readings, flagged = saturated window (nearer than) or beyond the table",
+        "readings, flagged = saturated window (nearer than), beyond the table, or in a sector "
+        "calibration marked unresolved (no range)",
         [
             "distance (cm)",
             "range rel RMS",

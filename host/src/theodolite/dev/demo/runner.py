@@ -284,7 +284,8 @@ def _summary(steps: Steps, out: Path, headline: dict, wall: float, args) -> str:
             f" bearing RMS {headline['corrected_heldout_rms_deg']:.2f} deg against eta-lambda "
             f"{headline['eta_lambda_heldout_rms_deg']:.2f} ({headline['corrected_ratio']:.2f}x);"
             f" range relative RMS {'-' if rel is None else f'{rel:.1%}'} on unflagged readings"
-            f" ({headline['range_flagged_share']:.0%} flagged nearer/farther than)"
+            f" ({headline['range_flagged_share']:.0%} flagged nearer/farther than, or no range"
+            " in an unresolved sector)"
         )
     if headline.get("laser_mean_error_mm") is not None:
         lines.append(
