@@ -4,11 +4,13 @@ host kernel's range and corrected bearing bit for bit, saturation reports "neare
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from conftest import make
 
-from theodolite.bearing import correction, eeprom_image
+from theodolite.bearing import correction, eeprom_image, kernel
 from theodolite.bearing.client import DeviceError, MonaClient
 from theodolite.bearing.weights import Weights
 from theodolite.protocol.mona_spec import PROTOCOL
@@ -92,6 +94,34 @@ def test_saturated_window_reports_nearer_than_its_range(firmware_build, tmp_path
         b = c.get_bearing()
         assert b.saturated & 0b1
         assert b.range_status == "NEARER" and b.range_01mm > 0  # an upper bound, flagged
+
+
+def test_an_unresolved_sector_reports_no_range_and_a_corrected_bearing(
+    firmware_build, kernel_library, tmp_path
+):
+    """G = -128 at the 15 deg node: neighbours at 18 and 22 deg (raw bearings on its two
+    segments) read range NONE and 0 with the bearing still corrected, one at -20 deg keeps its
+    range; all three as the host kernel says."""
+    g = list(CORR.gain_q5)
+    g[6] = correction.UNRESOLVED
+    corr = replace(CORR, gain_q5=tuple(g))
+    with _board(firmware_build, tmp_path / "e.bin") as vb, MonaClient.open(vb.port) as c:
+        c.handshake()
+        c.set_weights(WEIGHTS)
+        c.set_correction(corr)
+        got = {}
+        for bearing in (18.0, 22.0, -20.0):
+            vb.set_neighbour(bearing, 10.0)
+            c.read_raw(2)
+            b = c.get_bearing()
+            want = correction.range_batch(np.array([b.s]), [b.saturated], WEIGHTS, corr)
+            assert (b.angle_bam16, b.range_01mm) == (want.angle[0], want.range_01mm[0])
+            assert b.range_status == list(correction.RANGE_STATUS)[want.status[0]]
+            got[bearing] = b
+    raw = kernel.bearing_batch_raw(np.array([got[18.0].s]), WEIGHTS)[0][0]
+    assert got[18.0].angle_bam16 != raw  # corrected
+    assert all(got[a].range_status == "NONE" and got[a].range_01mm == 0 for a in (18.0, 22.0))
+    assert got[-20.0].range_status == "OK" and got[-20.0].range_01mm > 0
 
 
 def test_a_bad_correction_is_refused_and_nothing_is_written(firmware_build, tmp_path):
