@@ -49,6 +49,8 @@ class Evaluation:
     distance_cm: np.ndarray
     errors: np.ndarray  # e = true - estimate (Eq. 5), wrapped
     valid: np.ndarray
+    # with a range: range_cm, range_status and range_status_unrefused (the status with no
+    # sector refused, from the same tables' without_refusal())
     extra: dict = field(default_factory=dict)
 
     @property

@@ -248,7 +248,14 @@ class BoardSession:
             dist,
             model.wrap_deg(angle_deg - board[0]),
             np.array(valid),
-            {"range_cm": board[1] / 100.0, "range_status": board[2]},
+            {
+                "range_cm": board[1] / 100.0,
+                "range_status": board[2],
+                # the status without the refused sectors (they depend on the host's tables only)
+                "range_status_unrefused": corr_mod.range_batch(
+                    s, np.array(sat), weights, corr.without_refusal()
+                ).status,
+            },
         )
         return plain, corrected, agree
 
