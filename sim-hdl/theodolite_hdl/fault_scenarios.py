@@ -284,3 +284,26 @@ def run_scenarios(
             continue
         r["probed"] = probe
         yield sc, evaluate(sc, r, clean[sc.mode, end])
+
+
+# The campaign runs under Verilator; these scenarios, one of each fault the RTL reports with a
+# STATUS bit or a fall-back of its own, run under Icarus (the simulator of record) as well.
+ICARUS_CROSS_CHECK = ("illegal-A", "no-beam-break-D", "photo-stuck-high-2")
+
+
+def icarus_cross_check(chosen: list[Scenario], seed: int = 1):
+    """Each scenario under Icarus and Verilator: yields (Scenario, what differs or None)."""
+    from theodolite_hdl.ccpu_bench import BenchConfig
+    from theodolite_hdl.fault_run import build
+
+    for simulator in ("verilator", "icarus"):
+        build(BenchConfig(**bench()), simulator)
+    for sc in chosen:
+        cfg = {"bench": bench(sc.mode, sc.args.get("end", END)), "faults": sc.faults}
+        fast, ref = (run(cfg, seed, sim, prebuilt=True) for sim in ("verilator", "icarus"))
+        if fast["stream"] != ref["stream"]:
+            yield sc, "the UART bytes differ"
+        elif fast["frames"] != ref["frames"]:  # each decoded frame with its time (revolutions)
+            yield sc, "the same bytes at other times"
+        else:
+            yield sc, None

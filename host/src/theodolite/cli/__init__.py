@@ -71,6 +71,17 @@ def seed(text: str) -> int:
     return value
 
 
+def positive(text: str) -> int:
+    """argparse type of a count that must be at least one (a time scale, lines, repeats)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
 def finite(text: str) -> float:
     """argparse type of every float option: NaN and infinities are never a setting."""
     try:

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 
 from theodolite.bearing.evaluate import ENGINES
-from theodolite.cli import add_command, seed
+from theodolite.cli import add_command, positive, seed
 from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS
 from theodolite.errors import TheodoliteError
 
@@ -111,7 +111,10 @@ def register(subparsers) -> None:
         help="skip the Icarus tracking run that measures Icarus's wall seconds per fix",
     )
     p.add_argument(
-        "--clocks-per-count", type=int, default=DEFAULT_CLOCKS_PER_COUNT, help="simulation scale"
+        "--clocks-per-count",
+        type=positive,
+        default=DEFAULT_CLOCKS_PER_COUNT,
+        help="simulation scale",
     )
     p.set_defaults(handler=_ccpu)
 

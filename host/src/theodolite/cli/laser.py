@@ -16,7 +16,7 @@ import sys
 import numpy as np
 
 from theodolite import progress
-from theodolite.cli import add_command, seed
+from theodolite.cli import add_command, positive, seed
 from theodolite.dev.ccpu_sim import DEFAULT_CLOCKS_PER_COUNT, SIMULATORS
 from theodolite.errors import TheodoliteError
 from theodolite.fileio import check_output_path
@@ -643,7 +643,7 @@ def _register_simulate(subparsers) -> None:
     p.add_argument("--seed", type=seed, default=1, help="scene and simulator seed")
     p.add_argument(
         "--clocks-per-count",
-        type=int,
+        type=positive,
         default=DEFAULT_CLOCKS_PER_COUNT,
         help="CCPU clocks per encoder count in the simulation (time scale)",
     )

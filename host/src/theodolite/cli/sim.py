@@ -8,7 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-from theodolite.cli import add_command, seed
+from theodolite.cli import add_command, positive, seed
 from theodolite.cli.laser import parse_floats, parse_position
 from theodolite.errors import TheodoliteError
 
@@ -146,7 +146,7 @@ def _register_rig(subparsers) -> None:
     )
     p.add_argument(
         "--clocks-per-count",
-        type=int,
+        type=positive,
         default=DEFAULT_CLOCKS_PER_COUNT,
         help="CCPU clocks per encoder count in the simulation (time scale)",
     )

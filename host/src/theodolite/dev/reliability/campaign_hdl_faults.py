@@ -1,7 +1,8 @@
 """Campaign 4: HDL faults in cocotb, each a scenario of the CCPU physics bench (the Verilog
 under Verilator, which sends the same bytes as Icarus: docs/hdl-simulators.md). The scenarios
 and their checks are sim-hdl's `theodolite_hdl.fault_scenarios`; a case is one scenario, its
-seed the scene's."""
+seed the scene's. The full run adds one case per scenario of `ICARUS_CROSS_CHECK`: the same
+fault under Icarus, the simulator of record, must give Verilator's frames at the same times."""
 
 from __future__ import annotations
 
@@ -40,4 +41,19 @@ def run(seed: int, scale: Scale) -> CampaignResult:
         if progress is not None:
             progress(done, len(chosen))
     result.figures["hdl_faults"] = (behaved, len(chosen))
+    if scale == "full":
+        _cross_check(result, seed, fs)
     return result
+
+
+def _cross_check(result: CampaignResult, seed: int, fs) -> None:
+    every = {sc.name: (i, sc) for i, sc in enumerate(fs.scenarios())}
+    same = 0
+    picked = [every[name][1] for name in fs.ICARUS_CROSS_CHECK]
+    for sc, differs in fs.icarus_cross_check(picked, seed):
+        same += differs is None
+        result.record(
+            Case(every[sc.name][0], f"{sc.name} under Icarus", differs or "Verilator's frames"),
+            failed=differs is not None,
+        )
+    result.rows.append(("Icarus = Verilator", f"{same} of {len(picked)} scenarios, every frame"))

@@ -114,9 +114,9 @@ def role(cmd: Command, action: argparse.Action) -> str:
         return "flag"
     if action.choices is not None:
         return "choice"
-    from theodolite.cli import finite, seed
+    from theodolite.cli import finite, positive, seed
 
-    if action.type in (int, float, seed, finite):
+    if action.type in (int, float, seed, finite, positive):
         return "float" if action.type in (float, finite) else "int"
     for key in ((cmd.group, cmd.name, action.dest), (None, None, action.dest)):
         if key in ROLES:
