@@ -110,7 +110,7 @@ def test_fit_refuses_range_only_where_the_training_readings_miss_it(seed):
     raw, status, _ = kernel.bearing_batch_raw(train.intensities, weights)
     ok = status == kernel.STATUS_OK
     corr = fit_correction(train, weights)
-    rms = correction.node_rel_rms(
+    rms, _ = correction.node_rel_rms(
         corr,
         train.distance_cm,
         raw,
@@ -121,11 +121,12 @@ def test_fit_refuses_range_only_where_the_training_readings_miss_it(seed):
     resolved = ~np.array(corr.unresolved)
     assert np.all(rms[resolved] <= correction.UNRESOLVED_REL_RMS)
     reported = ev_mod.evaluate(train, weights, "kernel", corr).range_stats()
-    everywhere = fit_correction(train, weights, unresolved_rel_rms=np.inf)
+    everywhere = fit_correction(train, weights, unresolved_rel_rms=None)
     if seed == 2:
         assert resolved.all() and corr == everywhere
     else:
-        assert corr.unresolved[5] and corr.unresolved[6] and resolved.any()
+        sector = np.array([7.5, 11.25, 15.0]) / kernel.BAM16_DEG  # the non-monotonic sector
+        assert correction.refused(corr, sector.astype(np.int64)).all() and resolved.any()
         assert reported["range_rel_rms"] <= correction.RANGE_TARGET_REL
         unrefused = ev_mod.evaluate(train, weights, "kernel", everywhere).range_stats()
         assert unrefused["range_rel_rms"] > 2 * correction.RANGE_TARGET_REL

@@ -162,10 +162,10 @@ def fit_correction(
     train: ds_mod.Dataset,
     weights: Weights,
     emitter_gain: float = 1.0,
-    unresolved_rel_rms: float = corr_mod.UNRESOLVED_REL_RMS,
+    unresolved_rel_rms: float | None = corr_mod.UNRESOLVED_REL_RMS,
 ) -> corr_mod.Correction:
     """The range model and bearing correction on top of fitted weights (front window);
-    unresolved_rel_rms: see correction.fit (math.inf: no sector refused)."""
+    unresolved_rel_rms: see correction.fit (None: no sector refused)."""
     from theodolite.bearing import kernel
 
     if weights.window != "front":

@@ -333,19 +333,22 @@ def _nearest_node(raw_angle: np.ndarray) -> np.ndarray:
     return np.where(ft >= 128, it + 1, it)
 
 
-def node_rel_rms(corr: Correction, distance_cm, raw_angle, ok, intensities, saturated):
+def node_rel_rms(
+    corr: Correction, distance_cm, raw_angle, ok, intensities, saturated
+) -> tuple[np.ndarray, np.ndarray]:
     """Per theta node, the relative range RMS of the readings the board reports (status OK)
-    that lean most on it; infinite where fewer than MIN_NODE_READINGS do (no evidence)."""
+    that lean most on it (0 where none do), and how many they are."""
     res = apply(corr, raw_angle, ok, intensities, saturated)
     reported = res.status == RANGE_STATUS["OK"]
     rel = res.range_01mm / (np.asarray(distance_cm, dtype=float) * 100.0) - 1.0
     nearest = _nearest_node(raw_angle)
-    out = np.full(THETA_NODES, np.inf)
+    rms, count = np.zeros(THETA_NODES), np.zeros(THETA_NODES, dtype=int)
     for k in range(THETA_NODES):
         e = rel[reported & (nearest == k)]
-        if e.size >= MIN_NODE_READINGS:
-            out[k] = float(np.sqrt(np.mean(e**2)))
-    return out
+        count[k] = e.size
+        if e.size:
+            rms[k] = float(np.sqrt(np.mean(e**2)))
+    return rms, count
 
 
 def refused(corr: Correction, raw_angle) -> np.ndarray:
@@ -363,14 +366,16 @@ def fit(
     intensities: np.ndarray,
     saturated: np.ndarray,
     emitter_gain: float = 1.0,
-    unresolved_rel_rms: float = UNRESOLVED_REL_RMS,
+    unresolved_rel_rms: float | None = UNRESOLVED_REL_RMS,
 ) -> Correction:
     """Range model and bearing correction for one robot's calibration data (raw_angle: the
     kernel's Eq. 3 bearing with the fitted weights, bam16). H and G are fitted on the
-    unsaturated readings; while some theta node's readings miss the range by more than
-    unresolved_rel_rms (node_rel_rms; math.inf: never), the worst is marked UNRESOLVED and
-    H and G fitted again on the readings the board still reports. Then C on every reading,
-    with the y the kernel computes (G = 0 at an unresolved node)."""
+    unsaturated readings. Unless unresolved_rel_rms is None, the theta nodes that fewer than
+    MIN_NODE_READINGS of the reported readings lean on are marked UNRESOLVED (no evidence),
+    then, while some node's readings miss the range by more than unresolved_rel_rms
+    (node_rel_rms), the worst; H and G are fitted again on the readings the board still
+    reports after each mark. Then C on every reading, with the y the kernel computes (G = 0
+    at an unresolved node)."""
     s = np.asarray(intensities, dtype=np.int64)
     ok = np.asarray(ok, dtype=bool)
     distance_cm = np.asarray(distance_cm, dtype=float)
@@ -392,18 +397,24 @@ def fit(
         g = tuple(UNRESOLVED if b else v for v, b in zip(g, bad, strict=True))
         return Correction(h, g, range_on=True, emitter_gain=emitter_gain)
 
+    def judged(corr: Correction) -> tuple[np.ndarray, np.ndarray]:
+        return node_rel_rms(corr, distance_cm, raw_angle, ok, s, saturated)
+
     ranged = range_model(clean)
-    while True:
-        rms = np.where(bad, 0.0, node_rel_rms(ranged, distance_cm, raw_angle, ok, s, saturated))
-        worst = int(np.argmax(rms))
-        if rms[worst] <= unresolved_rel_rms:
-            break
-        bad[worst] = True  # one at a time: the refit without it may bring its neighbours in
-        kept = clean & ~(bad[it] | bad[it + 1])  # the readings the board still reports
-        if kept.sum() < MIN_READINGS:
-            ranged = replace(ranged, gain_q5=(UNRESOLVED,) * THETA_NODES)
-            break
-        ranged = range_model(kept)
+    if unresolved_rel_rms is not None:
+        # counted once, before any refusal halves a neighbour's readings
+        bad |= judged(ranged)[1] < MIN_NODE_READINGS
+        while True:
+            kept = clean & ~(bad[it] | bad[it + 1])  # the readings the board still reports
+            if kept.sum() < MIN_READINGS:
+                ranged = replace(ranged, gain_q5=(UNRESOLVED,) * THETA_NODES)
+                break
+            ranged = range_model(kept)
+            rms = np.where(bad, 0.0, judged(ranged)[0])
+            worst = int(np.argmax(rms))
+            if rms[worst] <= unresolved_rel_rms:
+                break
+            bad[worst] = True  # one at a time: each refit changes every node's residuals
     y = apply(ranged, raw_angle, ok, s, saturated).y_q11
     iy, fy = y_node(y)
     wt, wy = _hat(it[use], ft[use], THETA_NODES), _hat(iy[use], fy[use], Y_NODES)

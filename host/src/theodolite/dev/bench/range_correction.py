@@ -13,7 +13,6 @@ without and with its gain (measured in the rig against the reference emitter).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -72,7 +71,7 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     held = robot_data(seed, "range-between")
     weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq", seed=fit_seed)).weights
     corr = fit_correction(train, weights)
-    everywhere = fit_correction(train, weights, unresolved_rel_rms=math.inf)
+    everywhere = fit_correction(train, weights, unresolved_rel_rms=None)
     neighbours = {}
     for g, measured in gains.items():
         data = robot_data(seed, "range-between", g)

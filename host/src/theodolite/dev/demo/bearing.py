@@ -289,11 +289,13 @@ class BoardSession:
             weights, corr, cfg.range_heldout, "corrected (between)"
         )
         plain, corrected, agree = out["between"]
+        st = corrected.range_stats()
+        rel = "-" if st["range_rel_rms"] is None else f"{st['range_rel_rms']:.1%}"
         log(
             f"  {cfg.range_heldout.name}: eta-lambda {plain.rms:.3f} deg, corrected "
             f"{corrected.rms:.3f} deg (ratio {corrected.rms / plain.rms:.3f}); range relative "
-            f"RMS {corrected.range_stats()['range_rel_rms']:.1%} on unflagged readings; host = "
-            f"board within {agree['host_vs_board_max_deg']:.4f} deg, "
+            f"RMS {rel} on unflagged readings ({st['range_refused_share']:.0%} refused as "
+            f"unresolved); host = board within {agree['host_vs_board_max_deg']:.4f} deg, "
             f"{agree['range_host_vs_board_max_01mm']} x 0.1 mm"
         )
         return out

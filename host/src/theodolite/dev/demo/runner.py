@@ -67,9 +67,9 @@ def configs(args) -> tuple[bearing.BearingConfig, laser.LaserConfig]:
         bcfg.heldout = Plan("quick held-out", (-30.0, 0.0, 30.0), (7.5, 17.5), 1, "quick")
         bcfg.range_plan = Plan(
             "quick range",
-            (-30.0, -15.0, 0.0, 15.0, 30.0),
+            tuple(-30.0 + 7.5 * i for i in range(9)),  # every bearing node of the correction
             (5.0, 8.0, 11.0, 14.0, 17.0, 20.0),
-            1,
+            2,  # 12 readings per node: the fit judges a node on at least 10
             "quick range plan",
         )
         bcfg.range_heldout = Plan("quick between", (-22.5, 7.5), (6.5, 12.5), 1, "quick")
