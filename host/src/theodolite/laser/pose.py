@@ -37,10 +37,11 @@ ROTATION_TOLERANCE = 1e-10  # rad: a rotation step this small has converged too
 # restarts about each principal axis of the orientation's covariance: a third photodiode seen
 # by one laser only lies on a circle about the line through the other two, and that circle
 # meets its laser plane twice, so two orientations can fit the hits equally well
-TWIN_STARTS_DEG = (5.0, 20.0, 60.0)
+TWIN_STARTS_DEG = (5.0, 10.0, 20.0, 60.0)
 TWIN_CHI2 = 9.0  # a second solution within this chi-square of the best one: ambiguous
 TWIN_D2 = 14.16  # ... and this far from it (chi-square 3 dof at 0.9973, "3 sigma")
-TWIN_ITERATIONS = 12  # a restart not converged by then is not taken as a second solution
+TWIN_ITERATIONS = 20  # a restart not converged by then is not taken as a second solution
+# (12 missed a second minimum 10 deg away on a 30 mm receiver: a fix 10 deg off, d^2 5,000)
 SIGMA_FLOOR_DEG = 1e-4  # a setup with angle_noise_deg = 0 still gets a finite covariance
 AMBIGUOUS = 0.9  # a runner-up this close to the worst residual: the outlier is not identifiable
 SUSPECT_PREDICTION = 3.0  # a reflection is checked only against a fix that predicts it this well
@@ -397,7 +398,8 @@ class PoseSolver:
                 np.rad2deg(np.sqrt(np.max(np.linalg.eigvalsh(own_cov[3:, 3:]))))
                 <= s.max_orientation_std_deg
             )
-            observable = observable and not _twin(self.model, hits, own, own_cov)
+            if observable and own_cov is not None:
+                observable = not _twin(self.model, hits, own, own_cov)
             if observable and prior is None:
                 return "pose", own, own_cov
         if prior is None:

@@ -281,6 +281,13 @@ def typical_hit_sigma_rad(cfg: SceneConfig | None = None) -> float:
     return float(edge / np.sqrt(2))
 
 
+def pooled_std(stds) -> np.ndarray:
+    """The scatter that fixes with these predicted per-axis stds make together: the root of
+    their mean variance. (Their mean std is smaller whenever the stds differ: one fix with
+    fewer hits and a 20 x larger std among 200 doubles the scatter, not the mean std.)"""
+    return np.sqrt(np.mean(np.square(np.asarray(stds, dtype=float)), axis=0))
+
+
 def repeatability(
     fixes: int,
     rng: np.random.Generator,
@@ -318,7 +325,7 @@ def repeatability(
         std.append(fix.std_mm)
         ref.append(eq53(seen.hits, seen.widths, THESIS_BASELINE_MM))
     measured = np.std(pos, axis=0, ddof=1)
-    predicted = np.mean(std, axis=0)
+    predicted = pooled_std(std)
     out = {
         "point_mm": point.tolist(),
         "noise": "per laser (thesis Table 6-1)" if common else "per hit, independent",
@@ -378,7 +385,7 @@ def repeatability_verilog(fixes: int = VERILOG_REPEATABILITY_FIXES) -> dict:
             "fixes": len(made),
             "refused": len(records) - len(made),
             "measured_std_mm": np.std(pos, axis=0, ddof=1).tolist(),
-            "predicted_std_mm": np.mean([r["std_mm"] for r in made], axis=0).tolist(),
+            "predicted_std_mm": pooled_std([r["std_mm"] for r in made]).tolist(),
             "mean_error_mm": float(
                 np.mean(np.linalg.norm(pos - scene.reference_point_mm(), axis=1))
             ),
