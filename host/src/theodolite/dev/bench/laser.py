@@ -293,6 +293,16 @@ def _share(v) -> str:
     return "-" if v is None else f"{100 * v:.1f} %"
 
 
+def _repeatability_rows(label: str, std, enough: bool, ratio_label: str, ratio) -> None:
+    """A repeatability row against the thesis's std and its predicted / measured row."""
+    from theodolite.dev.bench.laser_pose import THESIS_STD_MM
+
+    within = all(a <= b for a, b in zip(std, THESIS_STD_MM, strict=True))
+    print(_row(label, "/".join(f"{v:.3f}" for v in std), "0.185/0.112/0.335", enough and within))
+    ratios = "/".join(f"{v:.2f}" for v in ratio)
+    print(_row(ratio_label, ratios, "0.80-1.20", all(0.8 <= r <= 1.2 for r in ratio)))
+
+
 def pose_figures(quick: bool, results: dict) -> None:
     """The pose solver's figures (dev.bench.laser_pose), each with Eq. 5.3's in brackets."""
     from theodolite.dev.bench import laser_pose as lp
@@ -369,21 +379,12 @@ def pose_figures(quick: bool, results: dict) -> None:
     rep = lp.repeatability(fixes, rng, typical)
     reps["typical"] = rep
     std, ratio = rep["measured_std_mm"], rep["predicted_over_measured"]
-    print(
-        _row(
-            f"thesis geometry, typical {rep['sigma_deg']:.4f} deg/hit, std",
-            "/".join(f"{v:.3f}" for v in std),
-            "0.185/0.112/0.335",
-            all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
-        )
-    )
-    print(
-        _row(
-            f"  predicted / measured std ({rep['fixes']} fixes)",
-            "/".join(f"{v:.2f}" for v in ratio),
-            "0.80-1.20",
-            all(0.8 <= r <= 1.2 for r in ratio),
-        )
+    _repeatability_rows(
+        f"thesis geometry, typical {rep['sigma_deg']:.4f} deg/hit, std",
+        std,
+        True,
+        f"  predicted / measured std ({rep['fixes']} fixes)",
+        ratio,
     )
     print(_row("  Eq. 5.3 std x/y/z", "/".join(f"{v:.3f}" for v in rep["eq53_std_mm"]), "", None))
     if quick:
@@ -392,22 +393,12 @@ def pose_figures(quick: bool, results: dict) -> None:
         ver = lp.repeatability_verilog()
         reps["typical_verilog"] = ver
         std, ratio = ver["pose"]["measured_std_mm"], ver["pose"]["predicted_over_measured"]
-        print(
-            _row(
-                f"thesis geometry, CCPU Verilog, typical, std ({ver['pose']['fixes']})",
-                "/".join(f"{v:.3f}" for v in std),
-                "0.185/0.112/0.335",
-                ver["pose"]["fixes"] >= 200
-                and all(a <= b for a, b in zip(std, lp.THESIS_STD_MM, strict=True)),
-            )
-        )
-        print(
-            _row(
-                f"  predicted ({ver['sigma_deg']:.4f} deg/hit) / measured std",
-                "/".join(f"{v:.2f}" for v in ratio),
-                "0.80-1.20",
-                all(0.8 <= r <= 1.2 for r in ratio),
-            )
+        _repeatability_rows(
+            f"thesis geometry, CCPU Verilog, typical, std ({ver['pose']['fixes']})",
+            std,
+            ver["pose"]["fixes"] >= 200,
+            f"  predicted ({ver['sigma_deg']:.4f} deg/hit) / measured std",
+            ratio,
         )
         eq53_std = "/".join(f"{v:.3f}" for v in ver["eq53"]["measured_std_mm"])
         print(_row("  Eq. 5.3 std x/y/z", eq53_std, "", None))
