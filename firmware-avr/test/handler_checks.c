@@ -1,8 +1,8 @@
 /*
  * Host checks of request handling (handler.c) with a fake device: every request kind, every
  * bad-input error code, weights through float32 both ways, and no EEPROM write from a
- * refused SET_WEIGHTS or SET_CORRECTION (a commit writes its own slot only); plus the ambient rejection of sampling.c. Prints "ok N checks" or the
- * failures; exits 1 on failure.
+ * refused SET_WEIGHTS or SET_CORRECTION (a commit writes its own slot only); plus the ambient
+ * rejection of sampling.c. Prints "ok N checks" or the failures; exits 1 on failure.
  */
 #include <math.h>
 #include <stdio.h>
@@ -156,8 +156,8 @@ static void corrections_are_checked_before_any_write(void)
     }
     mona_set_correction_to_device_t one_negative = correction_body(3, 16384, 100);
     one_negative.range_h[8] = -1;
-    uint8_t n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &one_negative, sizeof one_negative,
-                    out);
+    uint8_t n =
+        run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &one_negative, sizeof one_negative, out);
     check(error_code(out, n) == MONA_ERROR_OUT_OF_RANGE, "the last H node negative", out[3]);
     mona_set_correction_to_device_t good = correction_body(3, 16384, 32767);
     n = run(&dev, MONA_SET_CORRECTION_TO_DEVICE_TYPE, &good, sizeof good - 1, out);
