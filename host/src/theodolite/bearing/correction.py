@@ -56,7 +56,7 @@ MIN_READINGS = 20  # the penalties make the tables well posed; fewer readings sa
 # G = -128 marks a theta node where calibration shows the intensities cannot give range
 # (docs/bearing-calibration.md, "Unresolved sectors"): the board reports range NONE there.
 UNRESOLVED = -128
-RANGE_TARGET_REL = 0.10  # issue 18's range target (relative RMS)
+RANGE_TARGET_REL = 0.10  # the range target the bench judges (relative RMS, 5-20 cm)
 UNRESOLVED_REL_RMS = 1.5 * RANGE_TARGET_REL  # per node, on the training plan: chosen there
 MIN_NODE_READINGS = 10  # a node that fewer readings lean on has no evidence of range
 

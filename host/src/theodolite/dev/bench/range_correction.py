@@ -6,7 +6,7 @@ Every robot is calibrated on plan `range` (9 angles x 16 distances) and judged o
 (lsq) against the same weights plus the correction, both scored with the firmware kernel.
 The range figures are those of the readings the board reports (status OK), beside the
 shares it flags nearer or refuses as unresolved, and the relative RMS over all unsaturated
-readings of the same fit with no sector refused (the issue's target as written).
+readings of the same fit with no sector refused (the target as first set).
 Then the neighbour's emitter is made 20% weaker and stronger than in calibration, read
 without and with its gain (measured in the rig against the reference emitter).
 """
