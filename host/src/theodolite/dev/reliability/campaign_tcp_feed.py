@@ -40,13 +40,20 @@ def _wait(predicate) -> bool:
 
 
 def _reads_a_line(server: FixServer) -> bool:
-    """A new client connects and receives a line published after it arrived."""
-    before = server.clients_served
+    """A new client connects and receives a line published after it arrived. The line is
+    published again until it comes: the server may still be accepting connections queued
+    before this one (after EMFILE, the clients that connected while it could not accept), and
+    a client gets only the lines published once it is accepted."""
     with socket.create_connection(server.address, timeout=WAIT_S) as c:
-        if not _wait(lambda: server.clients_served > before):
-            return False
-        server.publish(LINE)
-        return c.recv(4096).startswith(b"{")
+        c.settimeout(0.2)
+        end = time.monotonic() + WAIT_S
+        while time.monotonic() < end:
+            server.publish(LINE)
+            try:
+                return c.recv(4096).startswith(b"{")
+            except TimeoutError:
+                continue
+    return False
 
 
 def loopback() -> str:
