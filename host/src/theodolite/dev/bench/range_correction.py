@@ -6,7 +6,9 @@ Every robot is calibrated on plan `range` (9 angles x 16 distances) and judged o
 (lsq) against the same weights plus the correction, both scored with the firmware kernel.
 The range figures are those of the readings the board reports (status OK), beside the
 shares it flags nearer or refuses as unresolved, and the relative RMS over all unsaturated
-readings of the same fit with no sector refused (the target as first set).
+readings of the same fit with no sector refused (the target as first set), and beside it
+the bound on those same readings: the estimate that knows the robot's own scene model
+(range_bound.py), which no calibration can beat on average.
 Then the neighbour's emitter is made 20% weaker and stronger than in calibration, read
 without and with its gain (measured in the rig against the reference emitter).
 """
@@ -24,6 +26,7 @@ from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing import plans
 from theodolite.bearing.calibration import FitSettings, fit, fit_correction
 from theodolite.bearing.scene import Robot
+from theodolite.dev.bench import range_bound
 
 HETEROGENEITY = 1.0
 FIRST_ROBOT = 1
@@ -39,6 +42,7 @@ class RobotResult:
     plain: ev_mod.Evaluation  # eta-lambda on the held-out plan
     corrected: ev_mod.Evaluation  # the same weights + correction
     unrefused: ev_mod.Evaluation  # the same, fitted with no sector refused (range everywhere)
+    bound: float  # rel RMS of the scene-model estimate on unrefused's reported readings
     neighbours: dict  # gain -> (uncompensated, compensated) Evaluation
     measured_gain: dict  # gain -> the gain measured in the rig
 
@@ -72,6 +76,10 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     weights = fit(train, FitSettings(mode="eta-lambda", optimizer="lsq", seed=fit_seed)).weights
     corr = fit_correction(train, weights)
     everywhere = fit_correction(train, weights, unresolved_rel_rms=None)
+    unrefused = ev_mod.evaluate(held, weights, "kernel", everywhere)
+    reported = unrefused.extra["range_status"] == corr_mod.RANGE_STATUS["OK"]
+    robot = Robot.from_seed(seed, HETEROGENEITY)
+    bound = range_bound.rel_rms(robot, held, reported, READ_RAW_SETS)
     neighbours = {}
     for g, measured in gains.items():
         data = robot_data(seed, "range-between", g)
@@ -83,7 +91,8 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
         seed,
         ev_mod.evaluate(held, weights, "kernel"),
         ev_mod.evaluate(held, weights, "kernel", corr),
-        ev_mod.evaluate(held, weights, "kernel", everywhere),
+        unrefused,
+        bound,
         neighbours,
         gains,
     )
@@ -125,7 +134,8 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "range, judged on plan range-between (angles and distances between the trained ones), "
         "firmware kernel",
         f"{'robot':>5} {'eta-lambda':>11} {'corrected':>10} {'ratio':>7} {'range rel':>10}"
-        f" {'RMS cm':>7} {'max rel':>8} {'nearer':>7} {'refused':>8} {'unrefused':>10}",
+        f" {'RMS cm':>7} {'max rel':>8} {'nearer':>7} {'refused':>8} {'unrefused':>10}"
+        f" {'bound':>7}",
     ]
     for r in results:
         st = r.corrected.range_stats()
@@ -134,13 +144,14 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
             f" {_pct(st['range_rel_rms']):>10} {st['range_rms_cm'] or 0:7.3f}"
             f" {_pct(st['range_max_rel_error']):>8} {st['range_nearer_share']:7.1%}"
             f" {st['range_refused_share']:8.1%}"
-            f" {_pct(r.unrefused.range_stats()['range_rel_rms']):>10}"
+            f" {_pct(r.unrefused.range_stats()['range_rel_rms']):>10} {_pct(r.bound):>7}"
         )
     lines.append(
         "(range rel, RMS cm, max rel: the readings the board reports (status OK); nearer: "
         "saturated or above the table; refused: of the other readings, the share in a sector "
         "calibration marked unresolved (range NONE); unrefused: rel RMS over all those other "
-        "readings with the fit that refuses no sector)"
+        "readings with the fit that refuses no sector; bound: on the same readings, the estimate "
+        "that knows the robot's own scene model, which no calibration beats on average)"
     )
     ratios = [r.ratio for r in results]
     stats = [r.corrected.range_stats() for r in results]
@@ -164,6 +175,12 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         f"issue writes it): median {np.median(unrefused):.1%}, worst {max(unrefused):.1%}; "
         f"robots within: {sum(v <= RANGE_TARGET for v in unrefused)} of {len(unrefused)}"
     )
+    bounds = [r.bound for r in results]
+    lines.append(
+        f"range bound on those readings (the robot's own scene model): median "
+        f"{np.median(bounds):.1%}, worst {max(bounds):.1%}; robots whose intensities allow "
+        f"{RANGE_TARGET:.0%}: {sum(v <= RANGE_TARGET for v in bounds)} of {len(bounds)}"
+    )
     lines += ["", "range by distance, all robots pooled (rel RMS of the reported readings):"]
     lines.append(f"{'cm':>5} {'rel RMS':>8} {'flagged':>8} {'nearer':>7} {'refused':>8}")
     for d, st in _pooled([r.corrected for r in results]).range_by_distance().items():
@@ -184,6 +201,9 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "range_refused_worst": f"{max(refused):.4f}",
         "range_rel_rms_unrefused_median": f"{np.median(unrefused):.4f}",
         "range_rel_rms_unrefused_worst": f"{max(unrefused):.4f}",
+        "range_bound_median": f"{np.median(bounds):.4f}",
+        "range_bound_worst": f"{max(bounds):.4f}",
+        "range_bound_within": f"{sum(v <= RANGE_TARGET for v in bounds)}",
     }
     for g in NEIGHBOUR_GAINS:
         raw = [r.neighbours[g][0] for r in results]
