@@ -6,8 +6,10 @@ matrix product of the coefficients with a (10, M) basis), but:
   arctan2, which is scalar libm on machines without AVX-512;
 - in eta mode (lambda = 1) the 5-row basis s sin(psi - t), s cos(psi - t): half the product;
 - blocks of BLOCK_ELEMENTS errors in four float32 arrays allocated once per thread (fresh
-  arrays of this size come from mmap and page-fault on every block), with few enough rows
-  that OpenBLAS runs each product on one thread (its threads stall on a busy machine);
+  arrays of this size come from mmap and page-fault on every block); each product is made
+  in slices of few enough rows that OpenBLAS runs it on one thread (its threads stall on a
+  busy machine). Blocks of 256 rows, not 128, measured 20% faster on two threads: each of
+  the ~20 ufunc passes hands the GIL over, and a longer pass pays that less often;
 - both cores by default: each of DEFAULT_THREADS threads scores a share of whole blocks
   (numpy releases the GIL in ufuncs and BLAS); the result does not depend on the count.
 A weight set with a sample whose sums are both zero (0/0) is scored again by the exact
@@ -25,7 +27,7 @@ import numpy as np
 
 from theodolite.bearing import fastatan, model
 
-BLOCK_ELEMENTS = 51_200  # errors per block: 128 rows of M = 400
+BLOCK_ELEMENTS = 102_400  # errors per block: 256 rows of M = 400
 MAX_BLAS_MNK = 262_144  # OpenBLAS runs sgemm single-threaded up to 4 x 65536 M*N*K
 PSI32 = model.PSI_FRONT_RAD.astype(np.float32)
 DEFAULT_THREADS = min(2, os.cpu_count() or 1)
@@ -49,8 +51,8 @@ class SearchObjective:
             den = np.concatenate([s * np.sin(t), s * np.cos(t)], axis=1)
         self._num = np.ascontiguousarray(num.T, np.float32)
         self._den = np.ascontiguousarray(den.T, np.float32)
-        rows = min(BLOCK_ELEMENTS, MAX_BLAS_MNK // len(self._num)) // self.size
-        self._rows = max(1, rows)
+        self._rows = max(1, BLOCK_ELEMENTS // self.size)
+        self._blas_rows = max(1, MAX_BLAS_MNK // (len(self._num) * self.size))
         self.threads = threads
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._local = threading.local()
@@ -90,7 +92,9 @@ class SearchObjective:
             for i in range(0, len(coeff), self._rows):
                 block = coeff[i : i + self._rows]
                 y, x, *work = buffers[:, : len(block)]
-                np.matmul(block, self._num, out=y)
-                np.matmul(block, self._den, out=x)
+                for k in range(0, len(block), self._blas_rows):
+                    part = block[k : k + self._blas_rows]
+                    np.matmul(part, self._num, out=y[k : k + len(part)])
+                    np.matmul(part, self._den, out=x[k : k + len(part)])
                 theta = fastatan.abs_atan2(y, x, (work[0], work[1]))
                 np.vecdot(theta, theta, out=out[i : i + len(block)])
