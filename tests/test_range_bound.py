@@ -1,6 +1,7 @@
 """The bench's range bound: the estimate that knows the robot's own scene model."""
 
 import numpy as np
+import pytest
 
 from theodolite.bearing.scene import Robot
 from theodolite.dev.bench import range_bound
@@ -43,4 +44,18 @@ def test_the_bench_prints_the_bound_beside_the_fitted_range():
     unrefused = result.unrefused.range_stats()["range_rel_rms"]
     assert 0 < result.bound < unrefused  # the fitted model cannot beat what knows the robot
     assert float(fields["range_bound_worst"]) == round(result.bound, 4)
+    assert set(result.candidates) == {2, 3} and "cubic candidate" in text
     assert "range bound on those readings" in text
+
+
+def test_the_candidate_polynomial_follows_range_from_the_count_shape():
+    """On a robot whose counts carry the range, the cubic fits it and stays in 5-20 cm."""
+    from theodolite.dev.bench import range_candidate as rcand
+    from theodolite.dev.bench import range_correction as rc
+
+    train, held = rc.robot_data(2, "range"), rc.robot_data(2, "range-between")
+    model = rcand.PolynomialRange(3, train.intensities, train.distance_cm)
+    est = model.range_cm(held.intensities)
+    assert np.sqrt(np.mean((est / held.distance_cm - 1) ** 2)) < 0.05  # a line in the logs: 20%
+    far = model.range_cm(np.zeros((1, 8), dtype=np.int64))  # darker than any calibration
+    assert far[0] == pytest.approx(rcand.RANGE_CM[1], rel=0.25) and far[0] <= 20.0

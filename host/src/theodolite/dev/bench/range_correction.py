@@ -7,7 +7,8 @@ Every robot is calibrated on plan `range` (9 angles x 16 distances) and judged o
 The range figures are those of the readings the board reports (status OK), beside the
 shares it flags nearer or refuses as unresolved, and the relative RMS over all unsaturated
 readings of the same fit with no sector refused (the target as first set), and beside it
-the bound on those same readings: the estimate that knows the robot's own scene model
+on those same readings a richer model than the board's, in float on the host
+(range_candidate.py), and the bound: the estimate that knows the robot's own scene model
 (range_bound.py), which no calibration can beat on average.
 Then the neighbour's emitter is made 20% weaker and stronger than in calibration, read
 without and with its gain (measured in the rig against the reference emitter).
@@ -26,7 +27,7 @@ from theodolite.bearing import evaluate as ev_mod
 from theodolite.bearing import plans
 from theodolite.bearing.calibration import FitSettings, fit, fit_correction
 from theodolite.bearing.scene import Robot
-from theodolite.dev.bench import range_bound
+from theodolite.dev.bench import range_bound, range_candidate
 
 HETEROGENEITY = 1.0
 FIRST_ROBOT = 1
@@ -34,6 +35,7 @@ READ_RAW_SETS = 8
 HELD_NOISE = 0x48454C44  # "HELD": the held-out plan's own noise stream
 NEIGHBOUR_GAINS = (0.8, 1.2)
 RATIO_MEDIAN_TARGET, RATIO_WORST_TARGET, RANGE_TARGET = 0.6, 0.9, 0.10
+CANDIDATE_DEGREES = (2, 3)
 
 
 @dataclass(frozen=True)
@@ -42,6 +44,7 @@ class RobotResult:
     plain: ev_mod.Evaluation  # eta-lambda on the held-out plan
     corrected: ev_mod.Evaluation  # the same weights + correction
     unrefused: ev_mod.Evaluation  # the same, fitted with no sector refused (range everywhere)
+    candidates: dict  # degree -> rel RMS of range_candidate's polynomial on those readings
     bound: float  # rel RMS of the scene-model estimate on unrefused's reported readings
     neighbours: dict  # gain -> (uncompensated, compensated) Evaluation
     measured_gain: dict  # gain -> the gain measured in the rig
@@ -77,7 +80,12 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     corr = fit_correction(train, weights)
     everywhere = fit_correction(train, weights, unresolved_rel_rms=None)
     unrefused = ev_mod.evaluate(held, weights, "kernel", everywhere)
-    reported = unrefused.extra["range_status"] == corr_mod.RANGE_STATUS["OK"]
+    ok = corr_mod.RANGE_STATUS["OK"]
+    reported = unrefused.extra["range_status"] == ok
+    trained = ev_mod.evaluate(train, weights, "kernel", everywhere).extra["range_status"] == ok
+    candidates = {
+        d: range_candidate.rel_rms(d, train, trained, held, reported) for d in CANDIDATE_DEGREES
+    }
     robot = Robot.from_seed(seed, HETEROGENEITY)
     bound = range_bound.rel_rms(robot, held, reported, READ_RAW_SETS)
     neighbours = {}
@@ -92,6 +100,7 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
         ev_mod.evaluate(held, weights, "kernel"),
         ev_mod.evaluate(held, weights, "kernel", corr),
         unrefused,
+        candidates,
         bound,
         neighbours,
         gains,
@@ -135,7 +144,7 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "firmware kernel",
         f"{'robot':>5} {'eta-lambda':>11} {'corrected':>10} {'ratio':>7} {'range rel':>10}"
         f" {'RMS cm':>7} {'max rel':>8} {'nearer':>7} {'refused':>8} {'unrefused':>10}"
-        f" {'bound':>7}",
+        f" {'quad':>6} {'cubic':>6} {'bound':>7}",
     ]
     for r in results:
         st = r.corrected.range_stats()
@@ -144,14 +153,17 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
             f" {_pct(st['range_rel_rms']):>10} {st['range_rms_cm'] or 0:7.3f}"
             f" {_pct(st['range_max_rel_error']):>8} {st['range_nearer_share']:7.1%}"
             f" {st['range_refused_share']:8.1%}"
-            f" {_pct(r.unrefused.range_stats()['range_rel_rms']):>10} {_pct(r.bound):>7}"
+            f" {_pct(r.unrefused.range_stats()['range_rel_rms']):>10}"
+            f" {_pct(r.candidates[2]):>6} {_pct(r.candidates[3]):>6} {_pct(r.bound):>7}"
         )
     lines.append(
         "(range rel, RMS cm, max rel: the readings the board reports (status OK); nearer: "
         "saturated or above the table; refused: of the other readings, the share in a sector "
         "calibration marked unresolved (range NONE); unrefused: rel RMS over all those other "
-        "readings with the fit that refuses no sector; bound: on the same readings, the estimate "
-        "that knows the robot's own scene model, which no calibration beats on average)"
+        "readings with the fit that refuses no sector; quad, cubic: on the same readings, a "
+        "polynomial in log IR1, IR2, IR8 fitted on the same calibration, in float, not on the "
+        "board; bound: the estimate that knows the robot's own scene model, which no "
+        "calibration beats on average)"
     )
     ratios = [r.ratio for r in results]
     stats = [r.corrected.range_stats() for r in results]
@@ -176,6 +188,16 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         f"robots within: {sum(v <= RANGE_TARGET for v in unrefused)} of {len(unrefused)}"
     )
     bounds = [r.bound for r in results]
+    candidate_fields = {}
+    for d, name in zip(CANDIDATE_DEGREES, ("quadratic", "cubic"), strict=True):
+        v = [r.candidates[d] for r in results]
+        lines.append(
+            f"range relative RMS of the {name} candidate (host float, same readings): median "
+            f"{np.median(v):.1%}, worst {max(v):.1%}; robots within: "
+            f"{sum(x <= RANGE_TARGET for x in v)} of {len(v)}"
+        )
+        candidate_fields[f"range_candidate{d}_median"] = f"{np.median(v):.4f}"
+        candidate_fields[f"range_candidate{d}_within"] = f"{sum(x <= RANGE_TARGET for x in v)}"
     lines.append(
         f"range bound on those readings (the robot's own scene model): median "
         f"{np.median(bounds):.1%}, worst {max(bounds):.1%}; robots whose intensities allow "
@@ -204,6 +226,7 @@ def report(results: list[RobotResult]) -> tuple[str, dict]:
         "range_bound_median": f"{np.median(bounds):.4f}",
         "range_bound_worst": f"{max(bounds):.4f}",
         "range_bound_within": f"{sum(v <= RANGE_TARGET for v in bounds)}",
+        **candidate_fields,
     }
     for g in NEIGHBOUR_GAINS:
         raw = [r.neighbours[g][0] for r in results]
