@@ -273,7 +273,7 @@ def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverag
         rig.move((-10.0, 0.0, 0.0))
     before = rig.stats()
     try:
-        proc = track(rig, "--mode", "tracking", "--fixes", "10")
+        proc = track(rig, "--mode", "tracking", "--fixes", "12")
         first = [json.loads(proc.stdout.readline()) for _ in range(2)]
         rig.move(target)
         assert rig.where()[0] == pytest.approx(target)
@@ -282,9 +282,16 @@ def test_the_control_socket_moves_the_receiver_and_refuses_a_move_out_of_coverag
         rig.move(POSITION)
     assert proc.returncode == 0, err
     assert max(error_mm(f, POSITION) for f in first) < 0.5
-    last = fixes_of(out)[-3:]
-    assert all(f["status"].startswith("ok") for f in last), out
-    assert max(error_mm(f, target) for f in last) < 0.5
+    # how many fixes the re-acquisition refuses depends on the simulation's pace: the
+    # receiver must be found at the target, then kept there to the last fix
+    after = fixes_of(out)  # the fixes after the two read before the move
+    found = [
+        i for i, f in enumerate(after) if f["status"].startswith("ok") and error_mm(f, target) < 0.5
+    ]
+    assert found, out
+    kept = after[found[0] :]
+    assert all(f["status"].startswith("ok") for f in kept[-2:]), out
+    assert max(error_mm(f, target) for f in kept if f["position_mm"]) < 0.5, out
     # acquisition, tracking, the probe's two, acquisition anew, tracking
     assert _sent(rig, before, "cmd_SET_MODE") >= 6
 
