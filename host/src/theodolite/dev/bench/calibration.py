@@ -7,7 +7,10 @@
 2. lsq on the same data: time, and RMS against the GA's best.
 3. Quality on several strongly heterogeneous simulated robots: held-out RMS uncalibrated /
    eta / eta-lambda per optimiser and the train-vs-held-out gap.
-4. The range model and range-aware correction (dev/bench/range_correction.py).
+4. The range model and range-aware correction (dev/bench/range_correction.py), on robots
+   1..N (--robots): beside the board's range, a richer model in float on the host
+   (range_candidate.py) and the bound, an estimator that knows each robot's own scene
+   model (range_bound.py).
 The last line is machine-readable: key=value pairs separated by spaces.
 """
 
