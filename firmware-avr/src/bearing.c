@@ -380,16 +380,55 @@ static const uint16_t exp2_table[128] PROGMEM = {
 };
 
 /* log2(v) in Q8, v >= 1: normalise by a byte, a nibble, two bits and one bit (a loop of
- * single shifts took up to 15), then the table. */
+ * single shifts took up to 15), then the table. On the AVR one asm block: the byte steps
+ * as swaps and masks, the exponent and the index in registers GCC would shuffle. */
 static inline __attribute__((always_inline)) uint16_t log2_q8(uint16_t v)
 {
+#ifdef __AVR__
+    uint8_t n, t;
+    __asm__("ldi   %[n], 15\n\t"
+            "tst   %B[v]\n\t"
+            "brne  1f\n\t"
+            "mov   %B[v], %A[v]\n\t"
+            "clr   %A[v]\n\t"
+            "ldi   %[n], 7\n"
+            "1:\n\t"
+            "cpi   %B[v], 0x10\n\t"
+            "brsh  2f\n\t"
+            "swap  %B[v]\n\t" /* the high nibble is 0 */
+            "swap  %A[v]\n\t"
+            "mov   %[t], %A[v]\n\t"
+            "andi  %[t], 0x0F\n\t"
+            "or    %B[v], %[t]\n\t"
+            "andi  %A[v], 0xF0\n\t"
+            "subi  %[n], 4\n"
+            "2:\n\t"
+            "cpi   %B[v], 0x40\n\t"
+            "brsh  3f\n\t"
+            "lsl   %A[v]\n\t"
+            "rol   %B[v]\n\t"
+            "lsl   %A[v]\n\t"
+            "rol   %B[v]\n\t"
+            "subi  %[n], 2\n"
+            "3:\n\t"
+            "tst   %B[v]\n\t"
+            "brmi  4f\n\t"
+            "lsl   %A[v]\n\t"
+            "rol   %B[v]\n\t"
+            "dec   %[n]\n"
+            "4:\n\t"
+            "lsl   %A[v]\n\t" /* the 8 bits below the top one index the table */
+            "rol   %B[v]"
+            : [v] "+d"(v), [n] "=&d"(n), [t] "=&d"(t));
+    return (uint16_t)((uint16_t)n << 8) | TABLE_U8(log2_table, (uint8_t)(v >> 8));
+#else
     uint8_t n = 15;
     if (!(v & 0xFF00u)) {
         v <<= 8;
         n = 7;
     }
     uint8_t hi = (uint8_t)(v >> 8), lo = (uint8_t)v;
-    if (!(hi & 0xF0u)) { /* by bytes: swap and mask, no 16-bit shift loop */
+    if (!(hi & 0xF0u)) {
         hi = (uint8_t)((uint8_t)(hi << 4) | (uint8_t)(lo >> 4));
         lo = (uint8_t)(lo << 4);
         n -= 4;
@@ -406,6 +445,7 @@ static inline __attribute__((always_inline)) uint16_t log2_q8(uint16_t v)
     /* the 8 bits below the top one index the table */
     uint8_t i = (uint8_t)((uint16_t)(v << 1) >> 8);
     return (uint16_t)((uint16_t)n << 8) + TABLE_U8(log2_table, i);
+#endif
 }
 
 uint16_t bearing_log2_q8(uint16_t v)
@@ -435,33 +475,131 @@ static inline __attribute__((always_inline)) node_t node_at(int16_t p, uint8_t l
     return n;
 }
 
-/* v0 (256 - f) + v1 f for 0 <= f <= 256 and int8 v, as v0 * 256 + (v1 - v0) * f: the sum
- * fits int16, the terms may not, so they add modulo 2^16. */
+/* v0 (256 - f) + v1 f for 0 <= f < 256 and int8 v, as v1 f - v0 f + v0 * 256: the sum fits
+ * int16, the terms may not, so they add modulo 2^16 (two 8 x 8 signed-unsigned products). */
+static inline __attribute__((always_inline)) int16_t lerp8_byte(int8_t v0, int8_t v1, uint8_t f)
+{
+#ifdef __AVR__
+    int16_t r;
+    __asm__("mulsu %2, %3\n\t"
+            "movw  %A0, r0\n\t"
+            "mulsu %1, %3\n\t"
+            "sub   %A0, r0\n\t"
+            "sbc   %B0, r1\n\t"
+            "add   %B0, %1\n\t"
+            "clr   __zero_reg__"
+            : "=&r"(r)
+            : "a"(v0), "a"(v1), "a"(f));
+    return r;
+#else
+    uint16_t step = (uint16_t)((uint16_t)(v1 - v0) * f); /* modulo 2^16 */
+    return (int16_t)(uint16_t)((uint16_t)(v0 * 256) + step);
+#endif
+}
+
+/* The same for 0 <= f <= 256. */
 static inline __attribute__((always_inline)) int16_t lerp8(int8_t v0, int8_t v1, uint16_t f)
 {
     if (f == 256) {
         return (int16_t)(v1 * 256);
     }
-    uint16_t step = (uint16_t)((uint16_t)(v1 - v0) * (uint8_t)f); /* modulo 2^16 */
-    return (int16_t)(uint16_t)((uint16_t)(v0 * 256) + step);
+    return lerp8_byte(v0, v1, (uint8_t)f);
 }
 
-/* The front window's sum is out->signal: IR1 + IR2 + IR8 + IR3 + IR7. */
-static inline __attribute__((always_inline)) void range(const bearing_correction_t *k,
-                                                        bearing_result_t *out)
+/* floor((a (256 - f) + b f) / 256) for int16 a, b and 0 < f < 256 (it fits int16): four
+ * 8 x 8 products into 24 bits, of which the upper two are the result. */
+static inline __attribute__((always_inline)) int16_t blend_hi(int16_t a, int16_t b, uint8_t f)
 {
-    out->range = 0;
-    out->range_status = MONA_RANGE_STATUS_NONE;
+#ifdef __AVR__
+    int16_t r;
+    uint8_t lo, w = (uint8_t)(0u - f), zero = 0;
+    __asm__("mul   %A3, %5\n\t"
+            "mov   %1, r0\n\t"
+            "mov   %A0, r1\n\t"
+            "mulsu %B3, %5\n\t"
+            "clr   %B0\n\t"
+            "add   %A0, r0\n\t"
+            "adc   %B0, r1\n\t" /* the byte above: mod 2^24, the sum fits */
+            "mul   %A4, %6\n\t"
+            "add   %1, r0\n\t"
+            "adc   %A0, r1\n\t"
+            "adc   %B0, %2\n\t"
+            "mulsu %B4, %6\n\t"
+            "add   %A0, r0\n\t"
+            "adc   %B0, r1\n\t"
+            "clr   __zero_reg__"
+            : "=&r"(r), "=&r"(lo)
+            : "r"(zero), "a"(a), "a"(b), "a"(w), "a"(f));
+    (void)lo;
+    return r;
+#else
+    return (int16_t)(((int32_t)a * (256 - f) + (int32_t)b * f) >> 8);
+#endif
+}
+
+/* (e + 2^(13 - n)) >> (14 - n) for 6 <= n <= 13 and e < 2^15, as (e 2^(n - 6) + 128) >> 8:
+ * one 16 x 8 product in place of a loop of up to 8 shifts. */
+static inline __attribute__((always_inline)) uint16_t exp2_round(uint16_t e, uint8_t n)
+{
+#ifdef __AVR__
+    uint16_t r;
+    uint8_t k = (uint8_t)(n - 6u), p, lo;
+    __asm__("ldi   %[p], 1\n\t" /* p = 2^k, k = 0..7, from its bits */
+            "sbrc  %[k], 1\n\t"
+            "ldi   %[p], 4\n\t"
+            "sbrc  %[k], 0\n\t"
+            "lsl   %[p]\n\t"
+            "sbrc  %[k], 2\n\t"
+            "swap  %[p]\n\t"
+            "mul   %A[e], %[p]\n\t"
+            "mov   %[lo], r0\n\t"
+            "mov   %A[r], r1\n\t"
+            "mul   %B[e], %[p]\n\t"
+            "clr   %B[r]\n\t"
+            "add   %A[r], r0\n\t"
+            "adc   %B[r], r1\n\t"
+            "clr   __zero_reg__\n\t"
+            "lsl   %[lo]\n\t" /* + 128: the low byte's top bit carries */
+            "adc   %A[r], __zero_reg__\n\t"
+            "adc   %B[r], __zero_reg__"
+            : [r] "=&r"(r), [p] "=&d"(p), [lo] "=&r"(lo)
+            : [e] "r"(e), [k] "r"(k));
+    return r;
+#else
+    return (uint16_t)((e >> (13 - n)) + 1u) >> 1;
+#endif
+}
+
+/* The front window's sum is out->signal: IR1 + IR2 + IR8 + IR3 + IR7. Not inlined into
+ * bearing_compute_range: its own registers cost fewer saves than the shared allocation. */
+static __attribute__((noinline)) void range(const bearing_correction_t *k, bearing_result_t *out)
+{
+#ifdef __AVR__
+    __asm__("" : "+b"(out)); /* out in Y or Z: its fields by displacement, not X's adiw/sbiw */
+#endif
     uint16_t total = out->signal;
-    if (!(k->flags & CORR_FLAG_RANGE) || out->status != MONA_BEARING_STATUS_OK ||
-        out->centre != 0 || total == 0) {
+    uint8_t flags = k->flags;
+    if (!(flags & CORR_FLAG_RANGE) || out->status != MONA_BEARING_STATUS_OK || out->centre != 0 ||
+        total == 0) {
+        out->range = 0;
+        out->range_status = MONA_RANGE_STATUS_NONE;
         return;
     }
     uint16_t ell = log2_q8(total);
+    /* the status a resolved range gets, while ell is at hand */
+    uint8_t ok_status;
+    if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
+        ok_status = MONA_RANGE_STATUS_NEARER;
+    } else if (ell < (4u << 8)) {
+        ok_status = MONA_RANGE_STATUS_FARTHER;
+    } else {
+        ok_status = MONA_RANGE_STATUS_OK;
+    }
+    int16_t angle = out->angle;
     /* theta nodes 7.5 deg = 65536 / 48 bam16 apart: node units are bam16 x 48 / 256, i.e.
      * floor(3 bam16 / 16); -30 deg is 4 nodes below 0 */
     /* floor(3 a / 16) = floor(48 a / 256): one 16 x 8 product, its middle bytes */
-    int16_t a3_16 = mulhi_floor(out->angle, 48);
+    int16_t a3_16 = mulhi_floor(angle, 48);
     node_t t = node_at((int16_t)(a3_16 + (4 << 8)), CORR_T_NODES - 1);
     node_t l = node_at((int16_t)(ell - (4u << 8)), CORR_L_NODES - 1);
     int16_t h0 = k->h[l.i], h1 = k->h[l.i + 1]; /* 0..32767: the difference fits int16 */
@@ -483,43 +621,44 @@ static inline __attribute__((always_inline)) void range(const bearing_correction
     if (y < 0) {
         y = (h > 0 && g > 0) ? 32767 : 0; /* wrapped past 32767, or truly negative */
     }
+    uint16_t r = 0;
+    uint8_t status = MONA_RANGE_STATUS_NONE;
     if (resolved) {
         /* 2^y: the Q14 mantissa from the table, then the integer part as a shift */
-        uint8_t n = (uint8_t)((uint8_t)((uint16_t)y >> 8) >> 3);
-        uint8_t i = (uint8_t)((uint16_t)((uint16_t)y << 5) >> 9); /* (y & 2047) >> 4 */
+        uint8_t yh = (uint8_t)((uint16_t)y >> 8), yl = (uint8_t)y;
+        uint8_t n = (uint8_t)(yh >> 3);
+        /* (y & 2047) >> 4 from the bytes: no 16-bit shift loop */
+        uint8_t i = (uint8_t)((uint8_t)((uint8_t)(yh << 4) | (uint8_t)(yl >> 4)) & 0x7Fu);
         uint16_t e = TABLE_U16(exp2_table, i);
-        uint16_t r;
         if (n >= 14) {
             r = n == 14 ? e : (e & 0x8000u ? 0xFFFFu : (uint16_t)(e << 1)); /* n <= 15 */
+        } else if (n >= 6) {
+            r = exp2_round(e, n);
         } else {
             r = (uint16_t)((e >> (13 - n)) + 1u) >> 1; /* (e + 2^(13-n)) >> (14-n) */
         }
-        out->range = r;
-        if ((out->saturated & 0xC7u) || ell > (12u << 8)) {
-            out->range_status = MONA_RANGE_STATUS_NEARER;
-        } else if (ell < (4u << 8)) {
-            out->range_status = MONA_RANGE_STATUS_FARTHER;
-        } else {
-            out->range_status = MONA_RANGE_STATUS_OK;
-        }
+        status = ok_status;
     }
-    if (k->flags & CORR_FLAG_BEARING) {
+    out->range = r;
+    out->range_status = status;
+    if (flags & CORR_FLAG_BEARING) {
         /* 5 cm (log2(500) in Q11) is node 0; one node is 0.5 = 1024 */
         node_t v = node_at((int16_t)((y - 18362) >> 2), CORR_Y_NODES - 1);
         const int8_t *c0 = &k->c[0][0] + (uint8_t)(t.i * CORR_Y_NODES) + v.i,
                      *c1 = c0 + CORR_Y_NODES;
         int16_t a = lerp8(c0[0], c1[0], t.f);
         int16_t b = lerp8(c0[1], c1[1], t.f);
-        int32_t sum; /* a (256 - f) + b f: 16 x 8 products unless f is 0 or 256 */
+        /* s = floor(sum / 256) for sum = a (256 - f) + b f; (sum + 512) >> 10 = (s + 2) >> 2 */
+        int16_t s;
         if (v.f == 0) {
-            sum = (int32_t)a << 8;
+            s = a;
         } else if (v.f == 256) {
-            sum = (int32_t)b << 8;
+            s = b;
         } else {
-            sum = mul_s16_u8(a, (uint8_t)(256 - v.f)) + mul_s16_u8(b, (uint8_t)v.f);
+            s = blend_hi(a, b, (uint8_t)v.f);
         }
-        int16_t delta = (int16_t)((sum + 512) >> 8) >> 2; /* (sum + 512) >> 10 */
-        out->angle = (int16_t)(uint16_t)((uint16_t)out->angle + (uint16_t)delta);
+        int16_t delta = (int16_t)(s + 2) >> 2;
+        out->angle = (int16_t)(uint16_t)((uint16_t)angle + (uint16_t)delta);
     }
 }
 
