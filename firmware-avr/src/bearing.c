@@ -606,7 +606,11 @@ static __attribute__((noinline)) void range(const bearing_correction_t *k, beari
     int16_t h = l.f == 256 ? h1 : (int16_t)(h0 + mulhi_floor((int16_t)(h1 - h0), (uint8_t)l.f));
     /* an unresolved node (CORR_G_UNRESOLVED): no range on its segments, and G = 0 there in y,
      * which still places the bearing correction (the host fits C with this y) */
-    int8_t g0 = k->g[t.i], g1 = k->g[t.i + 1];
+    const int8_t *gp = &k->g[t.i];
+#ifdef __AVR__
+    __asm__("" : "+b"(gp)); /* Y or Z: g[i + 1] by displacement */
+#endif
+    int8_t g0 = gp[0], g1 = gp[1];
     uint8_t resolved = 1;
     if (g0 == CORR_G_UNRESOLVED) {
         g0 = 0;
