@@ -65,13 +65,3 @@ def estimate_range(
         w = np.exp(-0.5 * (nll - nll.min()))
         out[i] = (w @ inv) / (w @ inv2)
     return out
-
-
-def rel_rms(robot: Robot, data, rows, samples: int, seed: int = 0) -> float:
-    """The bound: relative RMS range error of the estimate over the readings `rows` of
-    `data` (the bench passes those a range model would report: unsaturated, in its table)."""
-    rows = np.asarray(rows, dtype=bool)
-    region = region_of(data.angle_deg, data.distance_cm)
-    est = estimate_range(robot, data.intensities[rows], region, samples, seed)
-    rel = est / np.asarray(data.distance_cm, float)[rows] - 1.0
-    return float(np.sqrt(np.mean(rel**2)))

@@ -56,11 +56,3 @@ class PolynomialRange:
     def _design(self, u: np.ndarray) -> np.ndarray:
         x = np.clip(u, self.lo, self.hi) - self.mean
         return np.column_stack([np.prod(x[:, list(t)], axis=1) for t in self._terms()])
-
-
-def rel_rms(degree: int, train, train_rows, held, held_rows) -> float:
-    """Held-out relative RMS of the candidate fitted on `train_rows` of `train`."""
-    model = PolynomialRange(degree, train.intensities[train_rows], train.distance_cm[train_rows])
-    est = model.range_cm(held.intensities[held_rows])
-    rel = est / np.asarray(held.distance_cm, float)[held_rows] - 1.0
-    return float(np.sqrt(np.mean(rel**2)))

@@ -73,6 +73,10 @@ def rig_gain(gain: float) -> float:
     return corr_mod.estimate_emitter_gain(ref.intensities, other.intensities)
 
 
+def _rel_rms(estimate_cm, true_cm) -> float:
+    return float(np.sqrt(np.mean((np.asarray(estimate_cm) / np.asarray(true_cm) - 1.0) ** 2)))
+
+
 def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     train = robot_data(seed, "range")
     held = robot_data(seed, "range-between")
@@ -83,11 +87,22 @@ def run_robot(seed: int, gains: dict, fit_seed: int = 0) -> RobotResult:
     ok = corr_mod.RANGE_STATUS["OK"]
     reported = unrefused.extra["range_status"] == ok
     trained = ev_mod.evaluate(train, weights, "kernel", everywhere).extra["range_status"] == ok
+    truth = held.distance_cm[reported]
     candidates = {
-        d: range_candidate.rel_rms(d, train, trained, held, reported) for d in CANDIDATE_DEGREES
+        d: _rel_rms(
+            range_candidate.PolynomialRange(
+                d, train.intensities[trained], train.distance_cm[trained]
+            ).range_cm(held.intensities[reported]),
+            truth,
+        )
+        for d in CANDIDATE_DEGREES
     }
+    region = range_bound.region_of(held.angle_deg, held.distance_cm)
     robot = Robot.from_seed(seed, HETEROGENEITY)
-    bound = range_bound.rel_rms(robot, held, reported, READ_RAW_SETS)
+    bound = _rel_rms(
+        range_bound.estimate_range(robot, held.intensities[reported], region, READ_RAW_SETS),
+        truth,
+    )
     neighbours = {}
     for g, measured in gains.items():
         data = robot_data(seed, "range-between", g)
