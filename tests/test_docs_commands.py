@@ -40,6 +40,8 @@ from pathlib import Path
 
 import pytest
 
+from theodolite.dev.ctrl_c import default_sigint
+
 REPO = Path(__file__).resolve().parent.parent
 DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 FENCE = re.compile(r"^```(?P<info>[^\n`]*)\n(?P<body>.*?)^```\s*$", re.M | re.S)
@@ -152,6 +154,7 @@ def _run_until_interrupt(doc: Path, block: Fence, cwd: Path, env: dict) -> None:
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,  # its own process group, as a terminal's foreground job
+        preexec_fn=default_sigint,  # SIGINT not ignored, even when the suite runs in the background
     )
     try:
         out, err = proc.communicate(timeout=INTERRUPT_AFTER_S)

@@ -17,6 +17,7 @@ import pytest
 from theodolite import examples
 from theodolite.bearing.dataset import read_csv
 from theodolite.bearing.weights import Weights, save_weights
+from theodolite.dev.ctrl_c import default_sigint
 from theodolite.dev.reliability.ptydevice import PtyDevice
 from theodolite.laser.session_log import read_log
 from theodolite.laser.setup import parse_setup, save_setup
@@ -32,6 +33,7 @@ def theodolite(*args: str, cwd: Path) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=default_sigint,  # Ctrl-C works even when the suite runs in the background
     )
 
 

@@ -33,6 +33,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from theodolite.dev.ctrl_c import default_sigint
 from theodolite.dev.reliability.ptydevice import PtyDevice
 from theodolite.dev.reliability.registry import CampaignResult, Case, Scale, campaign
 
@@ -475,6 +476,7 @@ def _run(argv: list[str], cwd: Path, timeout: float) -> tuple[int | None, str, s
         text=True,
         env=env,
         start_new_session=True,  # killed as a group: a simulator it started goes with it
+        preexec_fn=default_sigint,  # SIGINT stops it even when the campaign runs in the background
     )
     try:
         out, err = proc.communicate(ENTER_PRESSES, timeout=timeout)
